@@ -1,0 +1,175 @@
+"""AMP discriminator: an MLP scoring transitions as motion-capture-like (data) or policy-made.
+
+The env builds the discriminator input (e.g. concat(phi(s_t), phi(s_t+1)) or a k-step window);
+this module only sees (B, D_in) tensors. Losses, gradient penalty and style reward are pure
+functions so that they can be tested on hand values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+from torch import Tensor, nn
+
+Loss = Literal["lsgan", "bce"]
+
+
+@dataclass
+class DiscriminatorConfig:
+    hidden: tuple[int, ...] = (256, 128)
+    """Hidden layer widths of the discriminator MLP."""
+    activation: Literal["relu", "elu", "tanh"] = "relu"
+    """Hidden-layer nonlinearity."""
+    loss: Loss = "lsgan"
+    """'lsgan': least squares with targets +1 (data) / -1 (policy), reward
+    max(0, 1 - 0.25 (D-1)^2) as in the AMP paper. 'bce': logistic loss, reward
+    -log(max(1 - sigmoid(D), 1e-4)) as in GAIL-style implementations."""
+    grad_penalty: float = 5.0
+    """w_gp: weight of the gradient penalty on data samples, the single most important AMP
+    hyperparameter (useful range about 0.1-10; larger gives smoother, weaker rewards)."""
+    logit_reg: float = 0.01
+    """Weight on the squared weights of the last (logit) layer (IsaacGymEnvs disc_logit_reg);
+    keeps logits small so the reward does not saturate."""
+    weight_decay: float = 1e-4
+    """Weight on the sum of squared weights of all layers, added to the loss as an explicit L2
+    term (IsaacGymEnvs disc_weight_decay), not decoupled AdamW decay."""
+    lr: float = 1e-4
+    """Adam learning rate of the discriminator."""
+    reward_scale: float = 1.0
+    """Multiplier on the style reward. 1.0 keeps the lsgan reward in [0, 1] (needed by the
+    adaptive weighting rules); IsaacGymEnvs uses 2.0 with bce."""
+    normalize_inputs: bool = True
+    """Standardise the discriminator input with a running mean/std fitted on data and policy
+    samples seen during discriminator updates."""
+    replay_size: int = 100_000
+    """Capacity (transitions) of the replay buffer of past policy samples."""
+    batch_size: int = 512
+    """Number of data samples and, separately, of policy samples per discriminator step."""
+    steps_per_iter: int = 10
+    """Discriminator gradient steps per PPO iteration."""
+
+
+class _InputNorm(nn.Module):
+    """Running mean/std standardiser (merged batch statistics, Chan et al.).
+
+    Stats live in float64 buffers so they round-trip through state_dict and stay accurate over
+    millions of samples. Until the first update it is the identity.
+    """
+
+    def __init__(self, dim: int, eps: float = 1e-4) -> None:
+        super().__init__()
+        self.eps = eps
+        self.register_buffer("count", torch.zeros((), dtype=torch.int64))
+        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
+
+    @torch.no_grad()
+    def update(self, x: Tensor) -> None:
+        x = x.reshape(-1, self.mean.shape[0]).to(torch.float64)
+        n = x.shape[0]
+        if n == 0:
+            return
+        b_mean = x.mean(0)
+        b_var = x.var(0, unbiased=False)
+        m = int(self.count)
+        tot = m + n
+        delta = b_mean - self.mean
+        if m == 0:
+            self.mean.copy_(b_mean)
+            self.var.copy_(b_var)
+        else:
+            m2 = self.var * m + b_var * n + delta.square() * (m * n / tot)
+            self.mean.add_(delta * (n / tot))
+            self.var.copy_(m2 / tot)
+        self.count.fill_(tot)
+
+    def forward(self, x: Tensor) -> Tensor:
+        std = self.var.sqrt().clamp_min(self.eps)
+        return (x - self.mean.to(x.dtype)) / std.to(x.dtype)
+
+
+def _activation(name: str) -> nn.Module:
+    if name == "relu":
+        return nn.ReLU()
+    if name == "elu":
+        return nn.ELU()
+    if name == "tanh":
+        return nn.Tanh()
+    raise ValueError(f"unknown activation {name!r}; expected relu, elu or tanh")
+
+
+class Discriminator(nn.Module):
+    """MLP from a (normalised) AMP input to one logit per sample."""
+
+    def __init__(self, in_dim: int, cfg: DiscriminatorConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg or DiscriminatorConfig()
+        self.in_dim = in_dim
+        self.norm = _InputNorm(in_dim) if self.cfg.normalize_inputs else None
+        layers: list[nn.Module] = []
+        width = in_dim
+        for h in self.cfg.hidden:
+            layers += [nn.Linear(width, h), _activation(self.cfg.activation)]
+            width = h
+        self.body = nn.Sequential(*layers)
+        self.head = nn.Linear(width, 1)
+
+    def normalize(self, x: Tensor) -> Tensor:
+        return x if self.norm is None else self.norm(x)
+
+    def logits(self, z: Tensor) -> Tensor:
+        """Logits of already-normalised inputs z, shape (B,)."""
+        return self.head(self.body(z)).squeeze(-1)
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.logits(self.normalize(x))
+
+    def weights(self) -> list[Tensor]:
+        """Weight matrices of every linear layer (biases excluded), for weight decay."""
+        return [m.weight for m in self.modules() if isinstance(m, nn.Linear)]
+
+
+def lsgan_loss(d_data: Tensor, d_policy: Tensor) -> Tensor:
+    """Least-squares GAN loss with targets +1 for data and -1 for policy samples."""
+    return 0.5 * (d_data - 1).square().mean() + 0.5 * (d_policy + 1).square().mean()
+
+
+def bce_loss(d_data: Tensor, d_policy: Tensor) -> Tensor:
+    """Mean of the two logistic losses (data label 1, policy label 0), on logits."""
+    f = nn.functional.binary_cross_entropy_with_logits
+    return 0.5 * (f(d_data, torch.ones_like(d_data)) + f(d_policy, torch.zeros_like(d_policy)))
+
+
+def disc_loss(d_data: Tensor, d_policy: Tensor, loss: Loss) -> Tensor:
+    if loss == "lsgan":
+        return lsgan_loss(d_data, d_policy)
+    if loss == "bce":
+        return bce_loss(d_data, d_policy)
+    raise ValueError(f"unknown discriminator loss {loss!r}; expected lsgan or bce")
+
+
+def gradient_penalty(disc: Discriminator, x_data: Tensor) -> Tensor:
+    """mean_B ||dD/dz||^2 on data samples, with create_graph so it can be minimised.
+
+    z is the input the MLP sees, i.e. x after the running normaliser (the raw x when
+    normalize_inputs is off). This follows MimicKit and IsaacGymEnvs: w_gp's usual 0.1-10 range
+    is calibrated for standardised inputs, whereas a raw-space penalty would scale per feature
+    with 1/std^2. The normaliser stats are treated as constants.
+    """
+    z = disc.normalize(x_data).detach().requires_grad_(True)
+    (grad,) = torch.autograd.grad(disc.logits(z).sum(), z, create_graph=True)
+    return grad.square().sum(-1).mean()
+
+
+def style_reward(logits: Tensor, loss: Loss, scale: float = 1.0) -> Tensor:
+    """Per-sample style reward from discriminator logits (no gradient)."""
+    logits = logits.detach()
+    if loss == "lsgan":
+        r = (1 - 0.25 * (logits - 1).square()).clamp_min(0.0)
+    elif loss == "bce":
+        r = -torch.log((1 - torch.sigmoid(logits)).clamp_min(1e-4))
+    else:
+        raise ValueError(f"unknown discriminator loss {loss!r}; expected lsgan or bce")
+    return scale * r

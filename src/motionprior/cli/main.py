@@ -1,0 +1,79 @@
+"""`motionprior` command line: a thin dispatcher onto the command groups' tyro CLIs."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+from motionprior.motion.errors import MotionFileError
+
+
+def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
+    # Imported lazily so `motionprior --help` stays fast and torch loads only when needed.
+    def motion(argv: list[str]) -> int:
+        from motionprior.cli import motion_cmd
+
+        return motion_cmd.main(argv)
+
+    def pose_error(argv: list[str]) -> int:
+        from motionprior.cli import motion_cmd
+
+        return motion_cmd.pose_error_main(argv)
+
+    def demo(argv: list[str]) -> int:
+        from motionprior.cli import demo_cmd
+
+        return demo_cmd.main(argv)
+
+    def train(argv: list[str]) -> int:
+        from motionprior.cli import train_cmd
+
+        return train_cmd.train_main(argv)
+
+    def evaluate(argv: list[str]) -> int:
+        from motionprior.cli import train_cmd
+
+        return train_cmd.eval_main(argv)
+
+    def bench(argv: list[str]) -> int:
+        from motionprior.cli import bench_cmd
+
+        return bench_cmd.main(argv)
+
+    def view(argv: list[str]) -> int:
+        from motionprior.cli import view_cmd
+
+        return view_cmd.main(argv)
+
+    return {
+        "demo": ("load the built-in walk, play it on the character, print pose errors", demo),
+        "motion": ("list, inspect and convert motion clips", motion),
+        "pose-error": ("pose error between two motions (time-aligned or DTW)", pose_error),
+        "train": ("train a policy (PPO + AMP / tracking)", train),
+        "eval": ("evaluate a trained policy", evaluate),
+        "bench": ("benchmarks: env, train", bench),
+        "view": ("play a clip in MuJoCo's interactive viewer", view),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    commands = _commands()
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: motionprior COMMAND [ARGS]\n\ncommands:")
+        for name, (help_text, _) in commands.items():
+            print(f"  {name:<12} {help_text}")
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in commands:
+        print(f"motionprior: unknown command {name!r} (see motionprior --help)", file=sys.stderr)
+        return 2
+    try:
+        return commands[name][1](rest)
+    except MotionFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,166 @@
+"""A motion clip on the humanoid28 character: frames of root pose and 28 hinge angles.
+
+Pure data: no simulator import. Body positions/rotations (forward kinematics) are attached by
+`motionprior.sim.kinematics.with_kinematics`, which runs MuJoCo over all frames at once.
+
+Conventions: frame i is at time i / fps, the clip lasts (T - 1) / fps. A looping clip's last
+frame closes the cycle (it is the first pose again, displaced by `cycle_offset` on the ground),
+so time wraps with period `duration` and each wrap adds `cycle_offset` to the root position.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+
+import numpy as np
+
+from motionprior.characters.humanoid28 import NUM_DOF
+from motionprior.motion import quat as Q
+
+
+@dataclass(frozen=True)
+class Motion:
+    name: str
+    source: str
+    fps: float
+    loop: bool
+    root_pos: np.ndarray  # (T, 3) world, metres
+    root_quat: np.ndarray  # (T, 4) w-x-y-z, world from pelvis
+    joint_pos: np.ndarray  # (T, 28) hinge angles, radians
+    fixes: tuple[str, ...] = ()  # defect fixes applied by `motion convert`, in order
+    body_pos: np.ndarray | None = field(default=None, repr=False)  # (T, 15, 3) from FK
+    body_quat: np.ndarray | None = field(default=None, repr=False)  # (T, 15, 4) from FK
+
+    def __post_init__(self) -> None:
+        t = self.root_pos.shape[0]
+        if self.root_pos.shape != (t, 3) or self.root_quat.shape != (t, 4):
+            raise ValueError(f"{self.name}: root arrays must be (T,3) and (T,4)")
+        if self.joint_pos.shape != (t, NUM_DOF):
+            raise ValueError(f"{self.name}: joint_pos must be (T,{NUM_DOF}), got "
+                             f"{self.joint_pos.shape}")
+        if t < 2:
+            raise ValueError(f"{self.name}: a clip needs at least 2 frames, got {t}")
+        if not (np.isfinite(self.fps) and self.fps > 0):
+            raise ValueError(f"{self.name}: fps must be positive, got {self.fps}")
+        for arr in (self.root_pos, self.root_quat, self.joint_pos):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{self.name}: NaN or inf in the frames")
+
+    @property
+    def num_frames(self) -> int:
+        return self.root_pos.shape[0]
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.fps
+
+    @property
+    def duration(self) -> float:
+        return (self.num_frames - 1) / self.fps
+
+    @property
+    def cycle_offset(self) -> np.ndarray:
+        """Ground-plane root displacement per loop cycle (zero for non-looping clips)."""
+        if not self.loop:
+            return np.zeros(3)
+        d = self.root_pos[-1] - self.root_pos[0]
+        return np.array([d[0], d[1], 0.0])
+
+    def _diff(self, x: np.ndarray) -> np.ndarray:
+        """Forward differences; the last frame repeats frame 0's rate (loop) or the previous."""
+        v = np.empty_like(x)
+        v[:-1] = (x[1:] - x[:-1]) * self.fps
+        v[-1] = v[0] if self.loop else v[-2]
+        return v
+
+    @cached_property
+    def root_lin_vel(self) -> np.ndarray:
+        """(T, 3) world-frame root linear velocity."""
+        return self._diff(self.root_pos)
+
+    @cached_property
+    def root_ang_vel(self) -> np.ndarray:
+        """(T, 3) world-frame root angular velocity."""
+        w = np.empty((self.num_frames, 3))
+        w[:-1] = Q.angular_velocity(self.root_quat[:-1], self.root_quat[1:], self.dt)
+        w[-1] = w[0] if self.loop else w[-2]
+        return w
+
+    @cached_property
+    def joint_vel(self) -> np.ndarray:
+        """(T, 28) hinge angular rates."""
+        return self._diff(self.joint_pos)
+
+    def with_frames(self, **changes) -> Motion:
+        """A copy with some arrays replaced; derived kinematics are dropped."""
+        changes.setdefault("body_pos", None)
+        changes.setdefault("body_quat", None)
+        return replace(self, **changes)
+
+    def summary(self) -> dict[str, object]:
+        disp = np.linalg.norm(np.diff(self.root_pos[:, :2], axis=0), axis=1).sum()
+        return {
+            "name": self.name,
+            "source": self.source,
+            "frames": self.num_frames,
+            "fps": round(self.fps, 4),
+            "duration_s": round(self.duration, 4),
+            "loop": self.loop,
+            "mean_root_speed_mps": round(float(disp / max(self.duration, 1e-9)), 4),
+            "root_height_m": [round(float(self.root_pos[:, 2].min()), 4),
+                              round(float(self.root_pos[:, 2].max()), 4)],
+            "fixes": list(self.fixes),
+        }
+
+
+def frame_index(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                             np.ndarray]:
+    """(frame0, frame1, blend, cycles) for times in seconds; wraps looping clips."""
+    times = np.asarray(times, dtype=np.float64)
+    if motion.loop:
+        cycles = np.floor(times / motion.duration)
+        local = times - cycles * motion.duration
+    else:
+        cycles = np.zeros_like(times)
+        local = np.clip(times, 0.0, motion.duration)
+    pos = local * motion.fps
+    f0 = np.clip(np.floor(pos).astype(np.int64), 0, motion.num_frames - 2)
+    return f0, f0 + 1, pos - f0, cycles
+
+
+def frame_arrays(motion: Motion) -> dict[str, np.ndarray]:
+    """Per-frame arrays that interpolation blends (body_pos only when FK is attached)."""
+    out = {
+        "root_pos": motion.root_pos,
+        "root_quat": motion.root_quat,
+        "joint_pos": motion.joint_pos,
+        "root_lin_vel": motion.root_lin_vel,
+        "root_ang_vel": motion.root_ang_vel,
+        "joint_vel": motion.joint_vel,
+    }
+    if motion.body_pos is not None:
+        out["body_pos"] = motion.body_pos
+    return out
+
+
+def blend_frames(arrays: dict[str, np.ndarray], f0: np.ndarray, f1: np.ndarray, a: np.ndarray,
+                 offset: np.ndarray) -> dict[str, np.ndarray]:
+    """Blend frames f0 -> f1 by a; root rotation by slerp; `offset` (N, 3) moves positions."""
+    out = {}
+    for key, x in arrays.items():
+        if key == "root_quat":
+            out[key] = Q.quat_slerp(x[f0], x[f1], a)
+            continue
+        w = a.reshape(a.shape + (1,) * (x.ndim - 1))
+        out[key] = (1.0 - w) * x[f0] + w * x[f1]
+    out["root_pos"] = out["root_pos"] + offset
+    if "body_pos" in out:
+        out["body_pos"] = out["body_pos"] + offset[:, None, :]
+    return out
+
+
+def interpolate(motion: Motion, times: np.ndarray) -> dict[str, np.ndarray]:
+    """State of the clip at arbitrary times: root pos/quat (slerp), joints, velocities, bodies."""
+    f0, f1, a, cycles = frame_index(motion, times)
+    return blend_frames(frame_arrays(motion), f0, f1, a, cycles[:, None] * motion.cycle_offset)

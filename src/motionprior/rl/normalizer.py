@@ -1,0 +1,59 @@
+"""Running mean/variance observation normaliser."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class RunningNorm(nn.Module):
+    """Normalises inputs with running statistics: ``clip((x - mean) / sqrt(var + eps))``.
+
+    Statistics are float64 buffers (so ``state_dict`` carries them and long runs do not lose
+    precision) merged batch by batch with Chan et al.'s parallel update. ``update`` is explicit:
+    calling the module never changes the statistics, so the caller decides when they move.
+    Set ``frozen = True`` to make ``update`` a no-op (evaluation, fine-tuning).
+    """
+
+    mean: torch.Tensor
+    var: torch.Tensor
+    count: torch.Tensor
+
+    def __init__(self, shape: int | tuple[int, ...], clip: float = 5.0, eps: float = 1e-8):
+        super().__init__()
+        shape = (shape,) if isinstance(shape, int) else tuple(shape)
+        self.shape = shape
+        self.clip = clip
+        self.eps = eps
+        self.frozen = False
+        # Start at mean 0 / var 1 so an un-updated normaliser is the identity (up to the clip).
+        self.register_buffer("mean", torch.zeros(shape, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(shape, dtype=torch.float64))
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Merge a batch ``x`` of shape ``(..., *shape)`` into the running statistics."""
+        if self.frozen:
+            return
+        x = x.reshape(-1, *self.shape).to(self.mean.device, torch.float64)
+        n = x.shape[0]
+        if n == 0:
+            return
+        batch_mean = x.mean(dim=0)
+        batch_var = x.var(dim=0, unbiased=False)
+        total = self.count + n
+        delta = batch_mean - self.mean
+        # Chan et al.: combine the sums of squared deviations M2 = var * count of both parts.
+        m2 = self.var * self.count + batch_var * n + delta.square() * (self.count * n / total)
+        self.mean += delta * (n / total)
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        mean = self.mean.to(x.dtype)
+        std = torch.sqrt(self.var + self.eps).to(x.dtype)
+        return ((x - mean) / std).clamp(-self.clip, self.clip)
+
+    def extra_repr(self) -> str:
+        return f"shape={self.shape}, clip={self.clip}"

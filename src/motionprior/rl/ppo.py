@@ -1,0 +1,319 @@
+"""Proximal Policy Optimisation with a clipped surrogate, for (AMP-style) vectorised envs.
+
+Call order per iteration::
+
+    for t in range(num_steps):
+        actions = ppo.act(obs)
+        obs, rewards, terminated, truncated, final_obs = env.step(actions)
+        ppo.process_env_step(rewards, terminated, truncated, final_obs)
+    # optional: overwrite ppo.storage.rewards here (e.g. add a style reward)
+    ppo.compute_returns(obs)
+    stats = ppo.update()
+
+Observation normalisation: the normaliser's statistics are updated once per iteration, at the
+end of ``update``, from the observations of that rollout. So a rollout and the update that
+consumes it see the same normaliser: stored log-probs and values stay exactly those of the
+behaviour policy and the first epoch starts at ratio 1. The first rollout therefore runs with the
+identity normaliser (mean 0, var 1, clipped at ``obs_clip``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import torch
+from torch import nn
+
+from motionprior.rl.networks import Activation, ActorCritic
+from motionprior.rl.storage import RolloutStorage
+
+
+@dataclass
+class PPOConfig:
+    gamma: float = 0.99
+    """Discount factor."""
+    lam: float = 0.95
+    """GAE lambda: 0 is one-step TD, 1 is the Monte-Carlo return."""
+    clip: float = 0.2
+    """Probability-ratio clip range epsilon of the surrogate objective."""
+    value_clip: float | None = 0.2
+    """Clip new values to old_value +- this in the value loss (None: plain squared error)."""
+    value_loss_coef: float = 1.0
+    """Weight of the value loss."""
+    entropy_coef: float = 0.0
+    """Weight of the entropy bonus (has no effect when the std is fixed)."""
+    bound_loss_coef: float = 10.0
+    """Weight of the penalty on action means beyond +-action_bound (as in the AMP code)."""
+    action_bound: float = 1.0
+    """Soft bound on action means; actions in [-1, 1] are mapped to PD targets by the env."""
+    learning_rate: float = 3e-4
+    """Adam learning rate (the start value when the schedule is adaptive)."""
+    schedule: Literal["fixed", "adaptive"] = "fixed"
+    """'adaptive' scales the learning rate by 1.5 per minibatch to keep the KL near desired_kl."""
+    desired_kl: float = 0.01
+    """Target KL(old || new) per minibatch for the adaptive schedule."""
+    max_grad_norm: float = 1.0
+    """Gradient-norm clip, applied to actor and critic separately so that a large early value
+    loss does not shrink the policy step through a shared norm."""
+    num_epochs: int = 4
+    """Passes over the rollout per update."""
+    num_minibatches: int = 4
+    """Minibatches per epoch; the batch is num_steps * num_envs samples."""
+    normalize_advantages: bool = True
+    """Standardise advantages over the whole rollout before the update."""
+    actor_hidden: tuple[int, ...] = (256, 128)
+    """Hidden layer sizes of the policy MLP."""
+    critic_hidden: tuple[int, ...] = (256, 128)
+    """Hidden layer sizes of the value MLP."""
+    activation: Activation = "elu"
+    """Hidden activation of both MLPs."""
+    init_std: float = 0.055
+    """Initial action std, in normalised action units. 0.055 = exp(-2.9), the fixed std of the
+    reference AMP humanoid config; raise it if a task needs more exploration."""
+    learn_std: bool = False
+    """Train the log-std; if False it stays at init_std (as in AMP/DeepMimic)."""
+    obs_clip: float = 5.0
+    """Normalised observations are clipped to +- this."""
+
+
+def clipped_surrogate(
+    log_prob: torch.Tensor, old_log_prob: torch.Tensor, advantages: torch.Tensor, clip: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """PPO policy loss ``-mean(min(r A, clip(r, 1-eps, 1+eps) A))`` and the clip fraction
+    (share of samples with ``|r - 1| > eps``)."""
+    ratio = torch.exp(log_prob - old_log_prob)
+    surrogate = -advantages * ratio
+    surrogate_clipped = -advantages * ratio.clamp(1.0 - clip, 1.0 + clip)
+    loss = torch.max(surrogate, surrogate_clipped).mean()
+    clip_fraction = ((ratio - 1.0).abs() > clip).float().mean()
+    return loss, clip_fraction.detach()
+
+
+def value_loss(
+    values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor, clip: float | None
+) -> torch.Tensor:
+    """Squared error to the returns; with ``clip`` the pessimistic max of the unclipped and the
+    clipped (old_value +- clip) error, which keeps the critic near its rollout values."""
+    error = (values - returns).square()
+    if clip is None:
+        return error.mean()
+    clipped = old_values + (values - old_values).clamp(-clip, clip)
+    return torch.max(error, (clipped - returns).square()).mean()
+
+
+def bound_loss(mean: torch.Tensor, bound: float) -> torch.Tensor:
+    """Quadratic penalty on action means outside ``[-bound, bound]``, summed over dims."""
+    over = torch.relu(mean - bound).square() + torch.relu(-mean - bound).square()
+    return over.sum(-1).mean()
+
+
+def gaussian_kl(
+    mu_old: torch.Tensor, std_old: torch.Tensor, mu: torch.Tensor, std: torch.Tensor
+) -> torch.Tensor:
+    """KL(old || new) of diagonal Gaussians, summed over action dims, per sample."""
+    kl = (
+        torch.log(std / std_old)
+        + (std_old.square() + (mu_old - mu).square()) / (2.0 * std.square())
+        - 0.5
+    )
+    return kl.sum(-1)
+
+
+class PPO:
+    """PPO learner owning the actor-critic, its Adam optimiser and the rollout storage.
+
+    ``generator`` (a ``torch.Generator`` on ``device``) drives the action noise and the
+    minibatch order; None uses torch's global RNG.
+    """
+
+    def __init__(
+        self,
+        cfg: PPOConfig,
+        num_obs: int,
+        num_actions: int,
+        num_envs: int,
+        num_steps: int,
+        device: torch.device | str = "cpu",
+        generator: torch.Generator | None = None,
+    ):
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.generator = generator
+        self.policy = ActorCritic(
+            num_obs,
+            num_actions,
+            actor_hidden=cfg.actor_hidden,
+            critic_hidden=cfg.critic_hidden,
+            activation=cfg.activation,
+            init_std=cfg.init_std,
+            learn_std=cfg.learn_std,
+            obs_clip=cfg.obs_clip,
+        ).to(self.device)
+        self.learning_rate = cfg.learning_rate
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=cfg.learning_rate)
+        self._actor_params = self.policy.actor_parameters()
+        self._critic_params = list(self.policy.critic.parameters())
+        self.storage = RolloutStorage(num_steps, num_envs, num_obs, num_actions, self.device)
+        self._pending: tuple[torch.Tensor, ...] | None = None
+
+    def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        return torch.as_tensor(x, dtype=dtype, device=self.device)
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor) -> torch.Tensor:
+        """Sample actions for ``obs`` (N, num_obs) and remember the transition's policy half."""
+        if self._pending is not None:
+            raise RuntimeError("act() called twice without process_env_step()")
+        # Cloned so an env that reuses its obs buffer, or a runner that clamps actions in place,
+        # cannot change what is stored.
+        obs = self._tensor(obs).clone()
+        actions, log_probs, values, mus = self.policy.act(obs, self.generator)
+        self._pending = (obs, actions, log_probs, values, mus)
+        return actions.clone()
+
+    @torch.no_grad()
+    def process_env_step(
+        self,
+        rewards: torch.Tensor,
+        terminated: torch.Tensor,
+        truncated: torch.Tensor,
+        final_obs: torch.Tensor | None,
+    ) -> None:
+        """Store the transition started by ``act``.
+
+        ``final_obs`` (N, num_obs) is the observation reached before an auto-reset; it is only
+        used where ``truncated & ~terminated`` (time-outs), adding ``gamma * V(final_obs)`` as
+        the bootstrap term. Rows of other envs may hold anything. Pass None only if no env can
+        be truncated this step.
+        """
+        if self._pending is None:
+            raise RuntimeError("process_env_step() called without act()")
+        obs, actions, log_probs, values, mus = self._pending
+        rewards = self._tensor(rewards).reshape(-1)
+        terminated = self._tensor(terminated, torch.bool).reshape(-1)
+        truncated = self._tensor(truncated, torch.bool).reshape(-1)
+        if final_obs is None:
+            bootstrap = torch.zeros_like(rewards)
+        else:
+            final_values = self.policy.value(self._tensor(final_obs))
+            # where(), not a product: garbage rows of final_obs could give non-finite values.
+            time_out = truncated & ~terminated
+            bootstrap = torch.where(time_out, self.cfg.gamma * final_values, 0.0)
+        dones = (terminated | truncated).float()
+        self.storage.add(obs, actions, log_probs, values, mus, rewards, bootstrap, dones)
+        self._pending = None
+
+    @torch.no_grad()
+    def compute_returns(self, last_obs: torch.Tensor) -> None:
+        """GAE over the full storage; ``last_obs`` is the observation after the last step."""
+        last_values = self.policy.value(self._tensor(last_obs))
+        self.storage.compute_returns(last_values, self.cfg.gamma, self.cfg.lam)
+
+    def _adapt_learning_rate(self, kl: float) -> None:
+        if kl > 2.0 * self.cfg.desired_kl:
+            self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+        elif 0.0 < kl < 0.5 * self.cfg.desired_kl:
+            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+
+    def update(self) -> dict[str, float]:
+        """Run the PPO epochs on the stored rollout, then update the obs normaliser and clear
+        the storage. Returns minibatch-averaged losses and diagnostics."""
+        cfg = self.cfg
+        s = self.storage
+        if not s.full:
+            raise RuntimeError(f"rollout has {s.step}/{s.num_steps} steps")
+        obs = s.obs.flatten(0, 1)
+        actions = s.actions.flatten(0, 1)
+        old_log_probs = s.log_probs.flatten()
+        old_values = s.values.flatten()
+        old_mus = s.mus.flatten(0, 1)
+        returns = s.returns.flatten()
+        advantages = s.advantages.flatten()
+        if cfg.normalize_advantages:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        old_std = self.policy.std.detach().clone()
+
+        # Accumulated on-device; one transfer at the end instead of one per minibatch.
+        totals = torch.zeros(6, device=self.device)
+        num_updates = 0
+        for idx in s.minibatches(cfg.num_minibatches, cfg.num_epochs, self.generator):
+            log_prob, entropy, value, mu = self.policy.evaluate_with_mean(obs[idx], actions[idx])
+            surrogate, clip_fraction = clipped_surrogate(
+                log_prob, old_log_probs[idx], advantages[idx], cfg.clip
+            )
+            v_loss = value_loss(value, old_values[idx], returns[idx], cfg.value_clip)
+            b_loss = bound_loss(mu, cfg.action_bound)
+            entropy = entropy.mean()
+            loss = (
+                surrogate
+                + cfg.value_loss_coef * v_loss
+                - cfg.entropy_coef * entropy
+                + cfg.bound_loss_coef * b_loss
+            )
+            with torch.no_grad():
+                kl = gaussian_kl(old_mus[idx], old_std, mu, self.policy.std).mean()
+            if cfg.schedule == "adaptive":
+                self._adapt_learning_rate(kl.item())
+
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(self._actor_params, cfg.max_grad_norm)
+            nn.utils.clip_grad_norm_(self._critic_params, cfg.max_grad_norm)
+            self.optimizer.step()
+
+            totals += torch.stack(
+                (
+                    surrogate.detach(),
+                    v_loss.detach(),
+                    entropy.detach(),
+                    b_loss.detach(),
+                    kl,
+                    clip_fraction,
+                )
+            )
+            num_updates += 1
+
+        self.policy.obs_norm.update(s.obs)
+        s.clear()
+        names = (
+            "surrogate_loss",
+            "value_loss",
+            "entropy",
+            "bound_loss",
+            "approx_kl",
+            "clip_fraction",
+        )
+        stats = dict(zip(names, (totals / num_updates).tolist(), strict=True))
+        stats["lr"] = self.learning_rate
+        stats["std"] = self.policy.std.mean().item()
+        return stats
+
+    @torch.no_grad()
+    def act_inference(self, obs: torch.Tensor) -> torch.Tensor:
+        """Deterministic (mean) action; touches neither storage nor normaliser statistics."""
+        return self.policy.act_inference(self._tensor(obs))
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, normaliser, log-std, optimiser, current lr and (if any) generator state."""
+        state: dict[str, Any] = {
+            "policy": self.policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "learning_rate": self.learning_rate,
+        }
+        if self.generator is not None:
+            state["generator"] = self.generator.get_state()
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.learning_rate = state["learning_rate"]
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+        if self.generator is not None and "generator" in state:
+            self.generator.set_state(state["generator"])
+        self.storage.clear()
+        self._pending = None

@@ -1,0 +1,115 @@
+"""Fixed-size on-policy rollout buffer with GAE(lambda)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+
+
+class RolloutStorage:
+    """Preallocated ``(num_steps, num_envs, ...)`` tensors for one rollout.
+
+    ``rewards`` holds whatever reward the runner wrote; it may be overwritten after the rollout
+    (e.g. to add a style reward computed in one batch). The time-out bootstrap
+    ``gamma * V(final_obs)`` is kept in its own tensor ``bootstrap`` so such an overwrite does not
+    lose it. ``dones`` marks that an episode ended at step t (terminated or truncated): the
+    return recursion stops there, and for truncations ``bootstrap`` supplies the missing tail.
+    """
+
+    def __init__(
+        self,
+        num_steps: int,
+        num_envs: int,
+        num_obs: int,
+        num_actions: int,
+        device: torch.device | str = "cpu",
+    ):
+        self.num_steps = num_steps
+        self.num_envs = num_envs
+        self.device = torch.device(device)
+
+        def zeros(*shape: int) -> torch.Tensor:
+            return torch.zeros(num_steps, num_envs, *shape, device=self.device)
+
+        self.obs = zeros(num_obs)
+        self.actions = zeros(num_actions)
+        self.mus = zeros(num_actions)
+        self.log_probs = zeros()
+        self.values = zeros()
+        self.rewards = zeros()
+        self.bootstrap = zeros()
+        self.dones = zeros()
+        self.returns = zeros()
+        self.advantages = zeros()
+        self.step = 0
+
+    @property
+    def full(self) -> bool:
+        return self.step == self.num_steps
+
+    def add(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        log_probs: torch.Tensor,
+        values: torch.Tensor,
+        mus: torch.Tensor,
+        rewards: torch.Tensor,
+        bootstrap: torch.Tensor,
+        dones: torch.Tensor,
+    ) -> None:
+        """Write one transition for all envs at the current step."""
+        if self.step >= self.num_steps:
+            raise RuntimeError("RolloutStorage is full; call clear() after the update")
+        t = self.step
+        self.obs[t].copy_(obs)
+        self.actions[t].copy_(actions)
+        self.log_probs[t].copy_(log_probs)
+        self.values[t].copy_(values)
+        self.mus[t].copy_(mus)
+        self.rewards[t].copy_(rewards)
+        self.bootstrap[t].copy_(bootstrap)
+        self.dones[t].copy_(dones)
+        self.step += 1
+
+    def clear(self) -> None:
+        self.step = 0
+
+    @torch.no_grad()
+    def compute_returns(self, last_values: torch.Tensor, gamma: float, lam: float) -> None:
+        """Fill ``advantages`` and ``returns`` with GAE(lambda).
+
+        delta_t = r_t + b_t + gamma * V_{t+1} * (1 - done_t) - V_t
+        A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1}
+        R_t     = A_t + V_t,   with V_T = ``last_values`` (the critic on the obs after the
+        rollout) and A_T = 0.
+        """
+        if not self.full:
+            raise RuntimeError(f"rollout has {self.step}/{self.num_steps} steps")
+        not_done = 1.0 - self.dones
+        next_values = torch.cat((self.values[1:], last_values.reshape(1, -1)), dim=0)
+        # Everything except the recursion is vectorised over time as well as envs.
+        deltas = self.rewards + self.bootstrap + gamma * next_values * not_done - self.values
+        decay = gamma * lam * not_done
+        adv = torch.zeros_like(last_values.reshape(-1))
+        for t in reversed(range(self.num_steps)):
+            adv = deltas[t] + decay[t] * adv
+            self.advantages[t] = adv
+        self.returns.copy_(self.advantages + self.values)
+
+    def minibatches(
+        self, num_minibatches: int, num_epochs: int, generator: torch.Generator | None = None
+    ) -> Iterator[torch.Tensor]:
+        """Yield index tensors into the flattened ``(num_steps * num_envs)`` batch.
+
+        Each epoch is a fresh permutation split into ``num_minibatches`` near-equal parts, so
+        every sample is used once per epoch even when the sizes do not divide.
+        ``generator`` (on the storage device) makes the order reproducible.
+        """
+        batch_size = self.num_steps * self.num_envs
+        if not 1 <= num_minibatches <= batch_size:
+            raise ValueError(f"num_minibatches={num_minibatches} for batch of {batch_size}")
+        for _ in range(num_epochs):
+            perm = torch.randperm(batch_size, generator=generator, device=self.device)
+            yield from perm.tensor_split(num_minibatches)

@@ -1,0 +1,44 @@
+"""Forward kinematics of motions through MuJoCo, batched over frames."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from motionprior.characters import humanoid28
+from motionprior.motion import quat as Q
+from motionprior.motion.motion import Motion
+
+
+def motion_qpos(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray) -> np.ndarray:
+    """(..., 35) MuJoCo qpos: free joint (pos, quat w-x-y-z), then the 28 hinges."""
+    return np.concatenate([root_pos, root_quat, joint_pos], axis=-1)
+
+
+def motion_qvel(root_quat: np.ndarray, root_lin_vel: np.ndarray, root_ang_vel: np.ndarray,
+                joint_vel: np.ndarray) -> np.ndarray:
+    """(..., 34) MuJoCo qvel; a free joint's angular velocity is in the body frame."""
+    local_w = Q.quat_rotate(Q.quat_conjugate(root_quat), root_ang_vel)
+    return np.concatenate([root_lin_vel, local_w, joint_vel], axis=-1)
+
+
+def forward_kinematics(model: mujoco.MjModel, qpos: np.ndarray,
+                       nthread: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Body positions (N, 15, 3) and rotations (N, 15, 4) for N configurations."""
+    qpos = np.asarray(qpos, dtype=np.float64).reshape(-1, model.nq)
+    batch = mujoco.batch.Batch(model, nsim=qpos.shape[0], nthread=nthread)
+    xpos, xquat = batch.bind("xpos"), batch.bind("xquat")
+    batch.qpos = qpos
+    batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+    return xpos[:, 1:].copy(), xquat[:, 1:].copy()  # drop the world body
+
+
+def with_kinematics(motion: Motion, model: mujoco.MjModel | None = None) -> Motion:
+    """The motion with body_pos/body_quat filled in by MuJoCo forward kinematics."""
+    model = model or humanoid28.build_model()
+    pos, quat = forward_kinematics(model, motion_qpos(motion.root_pos, motion.root_quat,
+                                                      motion.joint_pos))
+    return replace(motion, body_pos=pos, body_quat=quat)
