@@ -116,17 +116,13 @@ def test_two_term_reward_is_weighted_sum():
     glob = _linear_term("global", 3, 1 - beta, [0.0, 0.0, 1.0], -1.0)
     prior = AdversarialPrior([local, glob])
     x_l = T([[1.0, 5.0], [0.0, 5.0], [3.0, 5.0]])  # D_L = 1, 0, 3 -> r_L = 1, 0.75, 0
-    x_g = T([[9.0, 9.0, 2.0], [9.0, 9.0, 1.0], [9.0, 9.0, 0.0]])  # D_H = 1, 0, -1 -> 1, 0.75, 0
+    x_g = T([[9.0, 9.0, 0.0], [9.0, 9.0, 2.0], [9.0, 9.0, 1.0]])  # D_H = -1, 1, 0 -> 0, 1, 0.75
     r_s, per_term = prior.reward([x_l, x_g])
-    assert torch.allclose(per_term["local"], T([1.0, 0.75, 0.0]))
-    assert torch.allclose(per_term["global"], T([1.0, 0.75, 0.0]).roll(0))
-    r_l, r_h = T([1.0, 0.75, 0.0]), T([1.0, 0.75, 0.0])
+    r_l, r_h = T([1.0, 0.75, 0.0]), T([0.0, 1.0, 0.75])
+    assert torch.allclose(per_term["local"], r_l)
+    assert torch.allclose(per_term["global"], r_h)
     assert torch.allclose(r_s, beta * r_l + (1 - beta) * r_h)
-    # Different per-sample rewards, so a swapped weighting would be caught.
-    x_g2 = x_g.flip(0)
-    r_s2, _ = prior.reward([x_l, x_g2])
-    assert torch.allclose(r_s2, beta * r_l + (1 - beta) * r_h.flip(0))
-    assert not r_s2.requires_grad
+    assert not r_s.requires_grad
     with pytest.raises(ValueError, match="sum to 1"):
         AdversarialPrior([_linear_term("a", 2, 0.5, [0.0, 0.0], 0.0)])
     with pytest.raises(ValueError):

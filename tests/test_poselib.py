@@ -5,7 +5,6 @@ from __future__ import annotations
 import builtins
 import os
 import pickle
-import pickletools
 import subprocess
 import sys
 from collections import OrderedDict
@@ -81,20 +80,21 @@ class _Evil:
         return (self.func, (self.arg,))
 
 
-def _pickled_globals(path: Path) -> set[str]:
-    """Globals the payload names, found by disassembly (nothing is executed)."""
-    data = path.read_bytes()
-    start = data.index(b"\n", 10) + 1  # end of the .npy header
-    names: set[str] = set()
-    strings: list[str] = []
-    for op, arg, _ in pickletools.genops(data[start:]):
-        if op.name == "GLOBAL":
-            names.add(str(arg).replace(" ", "."))
-        elif op.name == "STACK_GLOBAL":
-            names.add(".".join(strings[-2:]))
-        elif isinstance(arg, str):
-            strings.append(arg)
-    return names
+def _globals_named(path: Path) -> set[str]:
+    """Globals a plain unpickler would resolve; unknown ones get an inert stand-in, not run."""
+    real = {"_reconstruct", "scalar", "ndarray", "dtype", "OrderedDict"}
+    seen: set[str] = set()
+
+    class Recorder(pickle.Unpickler):
+        def find_class(self, module: str, name: str) -> Any:
+            seen.add(f"{module}.{name}")
+            return super().find_class(module, name) if name in real else (lambda *a: None)
+
+    with path.open("rb") as f:
+        np.lib.format.read_magic(f)
+        np.lib.format.read_array_header_1_0(f)
+        Recorder(f).load()
+    return seen
 
 
 @pytest.mark.parametrize(
@@ -114,7 +114,7 @@ def test_code_execution_payload_is_refused(tmp_path: Path, func: Any, where: str
         d["rotation"]["context"] = evil  # buried deep inside an otherwise valid file
         path = _save(tmp_path, d)
     # The file really does name the dangerous callable, so a plain unpickler would run it.
-    assert f"{func.__module__}.{func.__name__}" in _pickled_globals(path)
+    assert f"{func.__module__}.{func.__name__}" in _globals_named(path)
     with pytest.raises(MotionFileError, match="disallowed global") as err:
         load_poselib(path)
     assert err.value.path == path
@@ -129,8 +129,9 @@ def test_refuses_pickle_bytes_with_valid_header(tmp_path: Path) -> None:
         np.lib.format.write_array_header_1_0(
             f, {"descr": "|O", "fortran_order": False, "shape": ()}
         )
+        # Protocol 2 rewrites the name to Python 2's commands.call; refused all the same.
         pickle.dump({"x": _Evil(subprocess.call, "true")}, f, protocol=2)
-    with pytest.raises(MotionFileError, match="subprocess.call"):
+    with pytest.raises(MotionFileError, match=r"disallowed global \w+\.call"):
         read_poselib_dict(path)
 
 
@@ -263,9 +264,7 @@ _F = np.float32
         (("__name__",), "SkeletonState", "expected a SkeletonMotion"),
     ],
 )
-def test_malformed_content(
-    tmp_path: Path, keys: tuple[str, ...], value: Any, problem: str
-) -> None:
+def test_malformed_content(tmp_path: Path, keys: tuple[str, ...], value: Any, problem: str) -> None:
     d = _chain_dict()
     _set(d, keys, value)
     path = _save(tmp_path, d)

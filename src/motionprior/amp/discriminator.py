@@ -13,6 +13,8 @@ from typing import Literal
 import torch
 from torch import Tensor, nn
 
+from motionprior.rl.normalizer import RunningNorm
+
 Loss = Literal["lsgan", "bce"]
 
 
@@ -23,71 +25,31 @@ class DiscriminatorConfig:
     activation: Literal["relu", "elu", "tanh"] = "relu"
     """Hidden-layer nonlinearity."""
     loss: Loss = "lsgan"
-    """'lsgan': least squares with targets +1 (data) / -1 (policy), reward
-    max(0, 1 - 0.25 (D-1)^2) as in the AMP paper. 'bce': logistic loss, reward
-    -log(max(1 - sigmoid(D), 1e-4)) as in GAIL-style implementations."""
+    """lsgan: targets +1 (data) / -1 (policy), reward max(0, 1 - 0.25 (D-1)^2) (AMP paper).
+    bce: logistic loss, reward -log(max(1 - sigmoid(D), 1e-4)) (GAIL-style)."""
     grad_penalty: float = 5.0
-    """w_gp: weight of the gradient penalty on data samples, the single most important AMP
-    hyperparameter (useful range about 0.1-10; larger gives smoother, weaker rewards)."""
+    """w_gp, weight of the gradient penalty on data samples: the most important AMP knob.
+    Useful range about 0.1-10; larger gives a smoother, less sharp reward."""
     logit_reg: float = 0.01
-    """Weight on the squared weights of the last (logit) layer (IsaacGymEnvs disc_logit_reg);
-    keeps logits small so the reward does not saturate."""
+    """Weight on the squared weights of the logit layer (IsaacGymEnvs disc_logit_reg).
+    Keeps logits small so the reward does not saturate."""
     weight_decay: float = 1e-4
-    """Weight on the sum of squared weights of all layers, added to the loss as an explicit L2
-    term (IsaacGymEnvs disc_weight_decay), not decoupled AdamW decay."""
+    """Weight on the squared weights of all layers (IsaacGymEnvs disc_weight_decay).
+    Added to the loss as explicit L2 (optimizer is plain Adam, not AdamW)."""
     lr: float = 1e-4
     """Adam learning rate of the discriminator."""
     reward_scale: float = 1.0
-    """Multiplier on the style reward. 1.0 keeps the lsgan reward in [0, 1] (needed by the
-    adaptive weighting rules); IsaacGymEnvs uses 2.0 with bce."""
+    """Multiplier on the style reward; 1.0 keeps the lsgan reward in [0, 1].
+    The adaptive/ratio weighting rules assume [0, 1]; IsaacGymEnvs uses 2.0 with bce."""
     normalize_inputs: bool = True
-    """Standardise the discriminator input with a running mean/std fitted on data and policy
-    samples seen during discriminator updates."""
+    """Standardise inputs with a running mean/std of the data and policy samples.
+    The statistics move on every discriminator step, never when computing rewards."""
     replay_size: int = 100_000
     """Capacity (transitions) of the replay buffer of past policy samples."""
     batch_size: int = 512
-    """Number of data samples and, separately, of policy samples per discriminator step."""
+    """Data samples, and separately policy samples, per discriminator step."""
     steps_per_iter: int = 10
     """Discriminator gradient steps per PPO iteration."""
-
-
-class _InputNorm(nn.Module):
-    """Running mean/std standardiser (merged batch statistics, Chan et al.).
-
-    Stats live in float64 buffers so they round-trip through state_dict and stay accurate over
-    millions of samples. Until the first update it is the identity.
-    """
-
-    def __init__(self, dim: int, eps: float = 1e-4) -> None:
-        super().__init__()
-        self.eps = eps
-        self.register_buffer("count", torch.zeros((), dtype=torch.int64))
-        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
-        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
-
-    @torch.no_grad()
-    def update(self, x: Tensor) -> None:
-        x = x.reshape(-1, self.mean.shape[0]).to(torch.float64)
-        n = x.shape[0]
-        if n == 0:
-            return
-        b_mean = x.mean(0)
-        b_var = x.var(0, unbiased=False)
-        m = int(self.count)
-        tot = m + n
-        delta = b_mean - self.mean
-        if m == 0:
-            self.mean.copy_(b_mean)
-            self.var.copy_(b_var)
-        else:
-            m2 = self.var * m + b_var * n + delta.square() * (m * n / tot)
-            self.mean.add_(delta * (n / tot))
-            self.var.copy_(m2 / tot)
-        self.count.fill_(tot)
-
-    def forward(self, x: Tensor) -> Tensor:
-        std = self.var.sqrt().clamp_min(self.eps)
-        return (x - self.mean.to(x.dtype)) / std.to(x.dtype)
 
 
 def _activation(name: str) -> nn.Module:
@@ -107,7 +69,7 @@ class Discriminator(nn.Module):
         super().__init__()
         self.cfg = cfg or DiscriminatorConfig()
         self.in_dim = in_dim
-        self.norm = _InputNorm(in_dim) if self.cfg.normalize_inputs else None
+        self.norm = RunningNorm(in_dim) if self.cfg.normalize_inputs else None
         layers: list[nn.Module] = []
         width = in_dim
         for h in self.cfg.hidden:

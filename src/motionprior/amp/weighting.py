@@ -239,21 +239,21 @@ class RatioWeighting:
 @dataclass
 class WeightingConfig:
     rule: Literal["fixed", "adaptive", "ratio"] = "fixed"
-    """'fixed': r = w_task r_G + w_style r_S (plain AMP). 'adaptive': r = (1-a) w_task r_G +
-    a w_style r_S with a stepped toward the objective further from its optimum. 'ratio': a
-    tracks L_S / (L_S + L_G). The last two need a task reward and rewards in [0, 1]."""
+    """fixed: r = w_task r_G + w_style r_S (plain AMP).
+    adaptive: r = (1-a) w_task r_G + a w_style r_S, a stepped toward the worse objective.
+    ratio: same mix, a tracks L_S / (L_S + L_G). Both need a task reward in [0, 1]."""
     w_task: float = 0.5
-    """Task reward weight w_G (ignored, i.e. 0, when the task has no reward)."""
+    """Task reward weight w_G (0 when the task has no reward)."""
     w_style: float = 0.5
     """Style reward weight w_S."""
     eta: float = 0.05
     """Adaptive rule: largest change of alpha per PPO iteration."""
     alpha_min: float = 0.1
-    """Lower bound on alpha, so the style term never switches off."""
+    """Lower bound on alpha, so the style reward never switches off."""
     alpha_max: float = 0.9
-    """Upper bound on alpha, so the task term never switches off."""
+    """Upper bound on alpha, so the task reward never switches off."""
     ema: float = 0.9
-    """EMA factor smoothing L_G and L_S across iterations (and alpha in the ratio rule)."""
+    """EMA factor smoothing L_G, L_S across iterations (and alpha in the ratio rule)."""
     alpha0: float = 0.5
     """Initial alpha of the adaptive and ratio rules."""
 

@@ -178,7 +178,7 @@ def _body_xml(name: str, indent: int) -> str:
     return "\n".join(lines)
 
 
-def mjcf(timestep: float = 1.0 / 120.0, armature: float = 0.01) -> str:
+def mjcf(timestep: float = 1.0 / 120.0, armature: float = 0.05) -> str:
     """The character's MJCF text: z-up, metres, ground plane, PD position actuators."""
     actuators = "\n".join(
         f'    <position name="{h.name}" joint="{h.name}" kp="{h.kp}" kv="{h.kd}" '

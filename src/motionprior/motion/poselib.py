@@ -179,8 +179,9 @@ def _forward_kinematics(
 def global_to_local(parents: np.ndarray, global_rot: np.ndarray) -> np.ndarray:
     """Local rotations from world ones: ``local_j = conj(global_parent) * global_j``."""
     local = np.array(global_rot, dtype=np.float64, copy=True)
-    local[..., 1:, :] = quat_mul(quat_conjugate(global_rot[..., parents[1:], :]),
-                                 global_rot[..., 1:, :])
+    local[..., 1:, :] = quat_mul(
+        quat_conjugate(global_rot[..., parents[1:], :]), global_rot[..., 1:, :]
+    )
     return local
 
 
@@ -240,8 +241,9 @@ def _skeleton(path: Path, d: dict[str, Any]) -> tuple[list[str], np.ndarray, np.
     parents = parents.astype(np.int64)
     if parents[0] != -1 or np.any(parents[1:] < 0) or np.any(parents[1:] >= np.arange(1, num)):
         raise MotionFileError(
-            path, f"parent_indices {parents.tolist()} are not a tree rooted at body 0 "
-            "with parents listed before children"
+            path,
+            f"parent_indices {parents.tolist()} are not a tree rooted at body 0 "
+            "with parents listed before children",
         )
     offsets = _array(path, tree, "local_translation", 2)
     if offsets.shape != (num, 3):
@@ -271,13 +273,15 @@ def load_poselib(path: str | Path) -> PoselibClip:
     frames = rot.shape[0]
     root = _array(path, d, "root_translation", 2)
     if root.shape != (frames, 3):
-        raise MotionFileError(path, f"root_translation has shape {root.shape}, "
-                              f"expected ({frames}, 3)")
+        raise MotionFileError(
+            path, f"root_translation has shape {root.shape}, expected ({frames}, 3)"
+        )
     norms = np.linalg.norm(rot, axis=-1)
     worst = float(np.max(np.abs(norms - 1.0)))
     if worst > _QUAT_NORM_TOL:
-        raise MotionFileError(path, f"rotation quaternions are not unit length "
-                              f"(max |norm - 1| = {worst:.3g})")
+        raise MotionFileError(
+            path, f"rotation quaternions are not unit length (max |norm - 1| = {worst:.3g})"
+        )
 
     if "is_local" not in d:
         raise MotionFileError(path, "missing key 'is_local'")

@@ -1,0 +1,229 @@
+"""`ImitationEnv`: N humanoids stepped in parallel, reset from reference motion, observed as
+AMP observes them. Torch tensors in and out; simulation behind the `Backend` boundary."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from motionprior.characters import humanoid28
+from motionprior.env import features as F
+from motionprior.env import rotations as R
+from motionprior.env.rewards import tracking_reward
+from motionprior.env.tasks import TaskConfig, make_task
+from motionprior.motion.library import MotionLibrary
+from motionprior.sim.backend import Backend, CpuBackend
+from motionprior.sim.kinematics import motion_qpos, motion_qvel
+
+STATE_DIM = 3 + 4 + 3 + 3 + 28 + 28 + 3 * len(F.KEY_BODY_IDS)  # a flattened KinState
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    num_envs: int = 256
+    """Number of parallel worlds."""
+    policy_hz: float = 30.0
+    """Policy (control) rate."""
+    physics_hz: float = 120.0
+    """Physics rate; physics_hz / policy_hz substeps run inside one MuJoCo call."""
+    nthread: int = 0
+    """Simulation threads (0: all usable cores)."""
+    episode_s: float = 10.0
+    """Episode length before a time-out (seconds)."""
+    rsi_prob: float = 0.5
+    """Probability of a reference-state reset (random clip and time); else the default pose."""
+    termination_height: float = 0.3
+    """Root height below which an episode terminates."""
+    early_termination: bool = True
+    """Terminate when a body other than the feet touches the ground."""
+    action_scale: float = 1.0
+    """PD target = joint-range middle + action * action_scale * half range."""
+    history: int = 2
+    """States kept for discriminator windows (2 = one transition s_t, s_t+1)."""
+    tracking: bool = False
+    """Compute the DeepMimic tracking reward against the time-synchronised reference and add
+    the reference phase to the observation (the Tracking baseline)."""
+    max_qvel: float = 1000.0
+    """A world with |qvel| above this (or NaN/inf state) is counted as bad and reset."""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    """Task supplying r_G and its observation."""
+
+
+def _usable_cores() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def state_to_vec(s: F.KinState) -> torch.Tensor:
+    n = s.root_pos.shape[0]
+    return torch.cat([s.root_pos, s.root_quat, s.root_lin_vel, s.root_ang_vel, s.joint_pos,
+                      s.joint_vel, s.key_pos.reshape(n, -1)], dim=-1)
+
+
+def vec_to_state(v: torch.Tensor) -> F.KinState:
+    """Inverse of `state_to_vec`; works on (..., STATE_DIM) by flattening leading dims."""
+    v = v.reshape(-1, STATE_DIM)
+    return F.KinState(v[:, 0:3], v[:, 3:7], v[:, 7:10], v[:, 10:13], v[:, 13:41], v[:, 41:69],
+                      v[:, 69:].reshape(v.shape[0], -1, 3))
+
+
+class ImitationEnv:
+    def __init__(self, cfg: EnvConfig, library: MotionLibrary, seed: int = 0,
+                 device: str | torch.device = "cpu", backend: Backend | None = None):
+        self.cfg = cfg
+        self.library = library
+        self.device = torch.device(device)
+        self.num_envs = cfg.num_envs
+        substeps = int(round(cfg.physics_hz / cfg.policy_hz))
+        if abs(substeps * cfg.policy_hz - cfg.physics_hz) > 1e-6:
+            raise ValueError("physics_hz must be a multiple of policy_hz")
+        self.dt = 1.0 / cfg.policy_hz
+        self.model = humanoid28.build_model(1.0 / cfg.physics_hz)
+        self.backend = backend or CpuBackend(self.model, cfg.num_envs, substeps,
+                                             cfg.nthread or _usable_cores())
+        self.generator = torch.Generator().manual_seed(seed)
+        self.task = make_task(cfg.task, cfg.num_envs, self.device)
+        ranges = humanoid28.joint_ranges()
+        self._mid = ranges.mean(axis=1)
+        self._half = 0.5 * (ranges[:, 1] - ranges[:, 0]) * cfg.action_scale
+        self.max_steps = int(round(cfg.episode_s * cfg.policy_hz))
+        n = cfg.num_envs
+        self.steps = torch.zeros(n, dtype=torch.long)
+        self.ref_clip = np.zeros(n, dtype=np.int64)
+        self.ref_time0 = np.zeros(n)
+        self.history = torch.zeros(n, cfg.history, STATE_DIM, device=self.device)
+        self.num_obs = 81 + self.task.obs_dim + (2 if cfg.tracking else 0)
+        self.num_actions = humanoid28.NUM_DOF
+        self.bad_state_count = 0
+        self._default_qpos = self.model.qpos0.copy()
+
+    # ----- state -----------------------------------------------------------------------
+    def sim_state(self) -> F.KinState:
+        s = self.backend.state()
+        qpos = torch.from_numpy(s.qpos.astype(np.float32)).to(self.device)
+        qvel = torch.from_numpy(s.qvel.astype(np.float32)).to(self.device)
+        xpos = torch.from_numpy(s.xpos.astype(np.float32)).to(self.device)
+        quat = qpos[:, 3:7]
+        return F.KinState(qpos[:, :3], quat, qvel[:, :3], R.quat_rotate(quat, qvel[:, 3:6]),
+                          qpos[:, 7:], qvel[:, 6:], xpos[:, list(F.KEY_BODY_IDS)])
+
+    def reference_time(self) -> np.ndarray:
+        return self.ref_time0 + self.steps.numpy() * self.dt
+
+    def _observation(self, state: F.KinState) -> torch.Tensor:
+        parts = [F.amp_features(state), self.task.observation(state.root_quat)]
+        if self.cfg.tracking:
+            dur = self.library.durations[self.ref_clip]
+            phase = torch.as_tensor(2 * np.pi * self.reference_time() / dur, dtype=torch.float32)
+            parts.append(torch.stack([torch.sin(phase), torch.cos(phase)], -1).to(self.device))
+        return torch.cat(parts, dim=-1)
+
+    # ----- resets ------------------------------------------------------------------------
+    def reset(self) -> torch.Tensor:
+        self._reset_worlds(np.arange(self.num_envs))
+        return self._observation(self.sim_state())
+
+    def _reset_worlds(self, ids: np.ndarray) -> None:
+        if len(ids) == 0:
+            return
+        g = self.generator
+        lib = self.library
+        clips = lib.sample_clips(len(ids), g)
+        times = lib.sample_times(clips, g)
+        self.ref_clip[ids], self.ref_time0[ids] = clips, times
+        rsi = torch.rand(len(ids), generator=g).numpy() < self.cfg.rsi_prob
+        s = lib.state(clips, times)
+        qpos = np.tile(self._default_qpos, (len(ids), 1))
+        qvel = np.zeros((len(ids), self.model.nv))
+        # default-pose worlds start at the reference's ground position, facing its heading
+        qpos[:, :2] = s["root_pos"][:, :2]
+        qpos[rsi] = motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])[rsi]
+        qvel[rsi] = motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
+                                s["joint_vel"])[rsi]
+        self.backend.set_state(ids, qpos, qvel)
+        tid = torch.as_tensor(ids)
+        self.steps[tid] = 0
+        state = self.sim_state()
+        self.task.reset(tid.to(self.device), state.root_quat, g)
+        now = state_to_vec(state)[tid]
+        hist = now[:, None, :].repeat(1, self.cfg.history, 1)
+        if rsi.any() and self.cfg.history > 1:
+            # reference worlds get the reference's past as their history window
+            k = self.cfg.history
+            past = (times[rsi, None] - self.dt * np.arange(k - 1, 0, -1)[None, :]).reshape(-1)
+            ref = F.KinState.from_motion_state(lib.state(np.repeat(clips[rsi], k - 1), past),
+                                               self.device)
+            hist[torch.as_tensor(rsi), :-1] = state_to_vec(ref).reshape(-1, k - 1, STATE_DIM)
+        self.history[tid] = hist
+
+    # ----- stepping ----------------------------------------------------------------------
+    def targets(self, actions: torch.Tensor) -> np.ndarray:
+        a = torch.clamp(actions, -1.0, 1.0).detach().cpu().double().numpy()
+        return self._mid + a * self._half
+
+    def step(self, actions: torch.Tensor):
+        """Returns (obs, task_reward, terminated, truncated, info). `info` holds the
+        pre-reset observation (`final_obs`), the discriminator window ending at the new state
+        (`window`, (N, history, STATE_DIM)), `valid` (False for worlds with a bad state), the
+        tracking reward where enabled, and `bad_states` (count this step)."""
+        self.backend.step(self.targets(actions))
+        self.task.step(self.generator)
+        self.steps += 1
+        raw = self.backend.state()
+        bad_np = ~(np.isfinite(raw.qpos).all(1) & np.isfinite(raw.qvel).all(1)) | (
+            np.abs(raw.qvel).max(1) > self.cfg.max_qvel)
+        if bad_np.any():
+            # a blown-up world must never reach the learner: zero it before reading
+            raw.qpos[bad_np] = self._default_qpos
+            raw.qvel[bad_np] = 0.0
+        state = self.sim_state()
+        bad = torch.as_tensor(bad_np, device=self.device)
+        vec = state_to_vec(state)
+        self.history = torch.cat([self.history[:, 1:], vec[:, None, :]], dim=1)
+        window = self.history.clone()
+        obs = self._observation(state)
+        reward = self.task.reward(state.root_lin_vel)
+        info: dict[str, object] = {"window": window, "valid": ~bad}
+        if self.cfg.tracking:
+            ref = self.library.state(self.ref_clip, self.reference_time())
+            info["tracking_reward"] = tracking_reward(
+                state, F.KinState.from_motion_state(ref, self.device))
+        height = state.root_pos[:, 2]
+        fell = height < self.cfg.termination_height
+        if self.cfg.early_termination:
+            contact = torch.as_tensor(raw.ground_contact.max(1) > 0, device=self.device)
+            fell = fell | contact
+        terminated = fell | bad
+        truncated = (self.steps >= self.max_steps).to(self.device) & ~terminated
+        if not self.library.motions[0].loop and self.cfg.tracking:
+            # a tracked non-looping clip ends with its reference
+            ended = torch.as_tensor(self.reference_time() >= self.library.durations[
+                self.ref_clip], device=self.device)
+            truncated = truncated | (ended & ~terminated)
+        reward = torch.where(bad, torch.zeros_like(reward), reward)
+        info["final_obs"] = obs
+        self.bad_state_count += int(bad_np.sum())
+        info["bad_states"] = int(bad_np.sum())
+        done = (terminated | truncated).cpu().numpy()
+        if done.any():
+            self._reset_worlds(np.nonzero(done)[0])
+            obs = obs.clone()
+            obs[torch.as_tensor(done)] = self._observation(self.sim_state())[torch.as_tensor(done)]
+        return obs, reward, terminated, truncated, info
+
+
+def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
+                 generator: torch.Generator, device: torch.device | str = "cpu") -> torch.Tensor:
+    """(n, history, STATE_DIM) windows of reference states, the discriminator's data samples,
+    built by the same state layout and feature functions as the simulated windows."""
+    clips = library.sample_clips(n, generator)
+    span = dt * (history - 1)
+    times = library.sample_times(clips, generator) + np.where(
+        library._loop[clips], 0.0, np.minimum(span, library.durations[clips]))
+    past = times[:, None] - dt * np.arange(history - 1, -1, -1)[None, :]
+    s = library.state(np.repeat(clips, history), past.reshape(-1))
+    vec = state_to_vec(F.KinState.from_motion_state(s, device))
+    return vec.reshape(n, history, STATE_DIM)

@@ -1,0 +1,137 @@
+"""The project's own clip format: a versioned `.npz` of a Motion's frames (no pickles).
+
+Keys: format="motionprior-motion", version=1, name, source, fps, loop, root_pos (T,3),
+root_quat (T,4) w-x-y-z, joint_pos (T,28), fixes (a JSON list of fix names). Forward
+kinematics are not stored: they follow from the frames. Files are written atomically, so a
+crash or a failed validation never leaves a half-written clip under the final name.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from motionprior.characters.humanoid28 import NUM_DOF
+from motionprior.motion.errors import MotionFileError
+from motionprior.motion.motion import Motion
+
+FORMAT = "motionprior-motion"
+VERSION = 1
+KEYS = ("format", "version", "name", "source", "fps", "loop", "root_pos", "root_quat",
+        "joint_pos", "fixes")
+_QUAT_NORM_TOL = 1e-3
+
+
+def save_npz(motion: Motion, path: str | Path) -> Path:
+    """Write the motion to `path` (a `.npz`) via a temp file in the same folder + os.replace."""
+    path = Path(path)
+    arrays = {
+        "format": np.array(FORMAT), "version": np.array(VERSION, dtype=np.int64),
+        "name": np.array(motion.name), "source": np.array(motion.source),
+        "fps": np.array(motion.fps, dtype=np.float64), "loop": np.array(bool(motion.loop)),
+        "root_pos": np.asarray(motion.root_pos, dtype=np.float64),
+        "root_quat": np.asarray(motion.root_quat, dtype=np.float64),
+        "joint_pos": np.asarray(motion.joint_pos, dtype=np.float64),
+        "fixes": np.array(json.dumps(list(motion.fixes))),
+    }
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:  # a file object stops numpy appending ".npz"
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _scalar(path: Path, data: dict[str, np.ndarray], key: str, kinds: str) -> object:
+    arr = data[key]
+    if arr.shape != () or arr.dtype.kind not in kinds:
+        raise MotionFileError(path, f"'{key}' must be a scalar of kind {kinds!r}, got "
+                              f"{arr.dtype} {arr.shape}")
+    return arr.item()
+
+
+def _frames(path: Path, data: dict[str, np.ndarray], key: str, width: int) -> np.ndarray:
+    arr = data[key]
+    if arr.ndim != 2 or arr.shape[1] != width or arr.dtype.kind != "f":
+        raise MotionFileError(path, f"'{key}' must be float (T, {width}), got {arr.dtype} "
+                              f"{arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        row = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise MotionFileError(path, f"NaN or inf in '{key}' frame {row}")
+    return arr.astype(np.float64)
+
+
+def _read(path: Path) -> dict[str, np.ndarray]:
+    try:
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise MotionFileError(path, "not an .npz archive (a single .npy array)")
+        with z:
+            names = set(z.files)
+            missing = [k for k in KEYS if k not in names]
+            if missing:
+                raise MotionFileError(path, f"not a {FORMAT} file: missing keys {missing}")
+            extra = sorted(names - set(KEYS))
+            if extra:
+                raise MotionFileError(path, f"unexpected keys {extra} for {FORMAT} v{VERSION}")
+            return {k: z[k] for k in KEYS}
+    except MotionFileError:
+        raise
+    except FileNotFoundError:
+        raise MotionFileError(path, "file not found") from None
+    except ValueError as e:  # object arrays need pickles, which are refused
+        raise MotionFileError(path, f"refusing to load: {e}") from None
+    except (OSError, zipfile.BadZipFile, EOFError) as e:
+        raise MotionFileError(path, f"not a readable .npz archive ({e.__class__.__name__})"
+                              ) from None
+
+
+def load_npz(path: str | Path) -> Motion:
+    """Read and validate a clip written by `save_npz` (version 1 only)."""
+    path = Path(path)
+    data = _read(path)
+    fmt = _scalar(path, data, "format", "U")
+    if fmt != FORMAT:
+        raise MotionFileError(path, f"format is {fmt!r}, expected {FORMAT!r}")
+    version = _scalar(path, data, "version", "iu")
+    if version != VERSION:
+        raise MotionFileError(path, f"format version {version} is not supported (only "
+                              f"{VERSION}); convert it again with this motionprior")
+    name = _scalar(path, data, "name", "U")
+    source = _scalar(path, data, "source", "U")
+    fps = float(_scalar(path, data, "fps", "iuf"))
+    if not (np.isfinite(fps) and fps > 0):
+        raise MotionFileError(path, f"fps must be positive and finite, got {fps}")
+    loop = _scalar(path, data, "loop", "b")
+    root_pos = _frames(path, data, "root_pos", 3)
+    root_quat = _frames(path, data, "root_quat", 4)
+    joint_pos = _frames(path, data, "joint_pos", NUM_DOF)
+    t = root_pos.shape[0]
+    if root_quat.shape[0] != t or joint_pos.shape[0] != t:
+        raise MotionFileError(path, f"frame counts differ: root_pos {t}, root_quat "
+                              f"{root_quat.shape[0]}, joint_pos {joint_pos.shape[0]}")
+    if t < 2:
+        raise MotionFileError(path, f"clip has {t} frame(s); at least 2 are needed")
+    norm_err = np.abs(np.linalg.norm(root_quat, axis=1) - 1.0)
+    if norm_err.max() > _QUAT_NORM_TOL:
+        raise MotionFileError(path, f"root_quat frame {int(np.argmax(norm_err))} is not a unit "
+                              "quaternion")
+    try:
+        fixes = json.loads(_scalar(path, data, "fixes", "U"))
+    except json.JSONDecodeError as e:
+        raise MotionFileError(path, f"'fixes' is not valid JSON: {e.msg}") from None
+    if not isinstance(fixes, list) or not all(isinstance(f, str) for f in fixes):
+        raise MotionFileError(path, "'fixes' must be a JSON list of strings")
+    return Motion(name=str(name), source=str(source), fps=fps, loop=bool(loop),
+                  root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos,
+                  fixes=tuple(fixes))

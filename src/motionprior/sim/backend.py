@@ -1,0 +1,71 @@
+"""The simulation boundary: reset worlds, set PD targets, step, read state.
+
+Env, RL and AMP code only talk to this small surface, so a GPU backend (MJX/Warp) can be
+added beside `CpuBackend` without touching them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+
+@dataclass
+class SimState:
+    """Views of the batch's state after a step (numpy float64; do not keep across steps)."""
+
+    qpos: np.ndarray  # (N, nq)
+    qvel: np.ndarray  # (N, nv)
+    xpos: np.ndarray  # (N, nbody, 3), world body excluded
+    ground_contact: np.ndarray  # (N, nsensor) >0 where a non-foot body touches the floor
+
+
+class Backend(Protocol):
+    num_envs: int
+
+    def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None: ...
+
+    def step(self, targets: np.ndarray) -> None: ...
+
+    def state(self) -> SimState: ...
+
+
+class CpuBackend:
+    """N worlds on `mujoco.batch.Batch`; all substeps of a policy step run inside one C call."""
+
+    def __init__(self, model: mujoco.MjModel, num_envs: int, substeps: int, nthread: int = 0):
+        self.model = model
+        self.num_envs = num_envs
+        self.substeps = substeps
+        self.batch = mujoco.batch.Batch(model, nsim=num_envs, nthread=nthread)
+        b = self.batch
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._xpos, self._sensor = b.bind("xpos"), b.bind("sensordata")
+        self._act = b.bind("qacc_warmstart")
+        b.reset()
+
+    def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        if len(ids) == 0:
+            return
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._qpos[ids] = qpos
+        self._qvel[ids] = qvel
+        self._ctrl[ids] = qpos[:, 7:]  # hold the new pose until the next action arrives
+        # positions and contacts of the new state for the first observation
+        self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_ACC)
+
+    def step(self, targets: np.ndarray) -> None:
+        self._ctrl[:] = targets
+        # stage POS: body positions describe the new state, as the observation needs
+        self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_POS)
+
+    def physics_only_step(self) -> None:
+        """The same C call with no Python work around it (benchmark reference)."""
+        self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_POS)
+
+    def state(self) -> SimState:
+        return SimState(self._qpos, self._qvel, self._xpos[:, 1:], self._sensor)
