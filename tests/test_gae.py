@@ -6,13 +6,6 @@ import torch
 from motionprior.rl.storage import RolloutStorage
 
 
-@pytest.fixture(params=["cpu", "cuda"])
-def device(request: pytest.FixtureRequest) -> torch.device:
-    if request.param == "cuda" and not torch.cuda.is_available():
-        pytest.skip("CUDA not available")
-    return torch.device(request.param)
-
-
 def _fill(
     storage: RolloutStorage,
     rewards: list[list[float]],
@@ -34,7 +27,7 @@ def _fill(
         )
 
 
-def test_gae_hand_computed_termination_and_timeout(device: torch.device) -> None:
+def test_gae_hand_computed_termination_and_timeout(device: str) -> None:
     gamma, lam = 0.9, 0.5  # gamma * lam = 0.45
     storage = RolloutStorage(num_steps=3, num_envs=2, num_obs=1, num_actions=1, device=device)
     # Rows are time steps t = 0, 1, 2; columns are env 0, env 1.
@@ -65,7 +58,7 @@ def test_gae_hand_computed_termination_and_timeout(device: torch.device) -> None
     torch.testing.assert_close(storage.returns.cpu(), expected_ret)
 
 
-def test_overwriting_rewards_keeps_bootstrap(device: torch.device) -> None:
+def test_overwriting_rewards_keeps_bootstrap(device: str) -> None:
     storage = RolloutStorage(num_steps=1, num_envs=1, num_obs=1, num_actions=1, device=device)
     _fill(storage, rewards=[[5.0]], values=[[0.0]], bootstrap=[[2.0]], dones=[[1.0]])
     storage.rewards.fill_(1.0)  # e.g. the runner replacing task reward by a style reward
@@ -74,7 +67,7 @@ def test_overwriting_rewards_keeps_bootstrap(device: torch.device) -> None:
     assert storage.returns.item() == pytest.approx(3.0)
 
 
-def test_gamma_lam_one_without_dones_is_reward_to_go_plus_last_value(device: torch.device) -> None:
+def test_gamma_lam_one_without_dones_is_reward_to_go_plus_last_value(device: str) -> None:
     steps, envs = 5, 3
     gen = torch.Generator().manual_seed(0)
     rewards = torch.randn(steps, envs, generator=gen)
@@ -90,7 +83,7 @@ def test_gamma_lam_one_without_dones_is_reward_to_go_plus_last_value(device: tor
     torch.testing.assert_close(storage.advantages.cpu(), reward_to_go + last - values)
 
 
-def test_storage_guards_and_minibatches_cover_batch(device: torch.device) -> None:
+def test_storage_guards_and_minibatches_cover_batch(device: str) -> None:
     storage = RolloutStorage(num_steps=2, num_envs=5, num_obs=1, num_actions=1, device=device)
     with pytest.raises(RuntimeError):
         storage.compute_returns(torch.zeros(5, device=device), 0.99, 0.95)

@@ -45,6 +45,8 @@ class EnvConfig:
     tracking: bool = False
     """Compute the DeepMimic tracking reward against the time-synchronised reference and add
     the reference phase to the observation (the Tracking baseline)."""
+    start_at_zero: bool = False
+    """Reference resets start at the clip's beginning instead of a random time (evaluation)."""
     max_qvel: float = 1000.0
     """A world with |qvel| above this (or NaN/inf state) is counted as bad and reset."""
     task: TaskConfig = field(default_factory=TaskConfig)
@@ -133,6 +135,8 @@ class ImitationEnv:
         lib = self.library
         clips = lib.sample_clips(len(ids), g)
         times = lib.sample_times(clips, g)
+        if self.cfg.start_at_zero:
+            times = np.zeros_like(times)
         self.ref_clip[ids], self.ref_time0[ids] = clips, times
         rsi = torch.rand(len(ids), generator=g).numpy() < self.cfg.rsi_prob
         s = lib.state(clips, times)
@@ -158,6 +162,25 @@ class ImitationEnv:
                                                self.device)
             hist[torch.as_tensor(rsi), :-1] = state_to_vec(ref).reshape(-1, k - 1, STATE_DIM)
         self.history[tid] = hist
+
+    def state_dict(self) -> dict[str, object]:
+        task = {k: v.clone() for k, v in vars(self.task).items() if isinstance(v, torch.Tensor)}
+        return {"rows": {k: torch.from_numpy(v) for k, v in self.backend.get_rows().items()},
+                "steps": self.steps.clone(), "ref_clip": torch.from_numpy(self.ref_clip.copy()),
+                "ref_time0": torch.from_numpy(self.ref_time0.copy()),
+                "history": self.history.clone(), "task": task,
+                "generator": self.generator.get_state(), "bad_states": self.bad_state_count}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.backend.set_rows({k: v.numpy() for k, v in state["rows"].items()})
+        self.steps = state["steps"].clone()
+        self.ref_clip = state["ref_clip"].numpy().copy()
+        self.ref_time0 = state["ref_time0"].numpy().copy()
+        self.history = state["history"].clone().to(self.device)
+        for k, v in state["task"].items():
+            setattr(self.task, k, v.clone().to(self.device))
+        self.generator.set_state(state["generator"])
+        self.bad_state_count = int(state["bad_states"])
 
     # ----- stepping ----------------------------------------------------------------------
     def targets(self, actions: torch.Tensor) -> np.ndarray:
@@ -186,7 +209,8 @@ class ImitationEnv:
         window = self.history.clone()
         obs = self._observation(state)
         reward = self.task.reward(state.root_lin_vel)
-        info: dict[str, object] = {"window": window, "valid": ~bad}
+        info: dict[str, object] = {"window": window, "valid": ~bad,
+                                   "body_pos": raw.xpos.copy()}
         if self.cfg.tracking:
             ref = self.library.state(self.ref_clip, self.reference_time())
             info["tracking_reward"] = tracking_reward(

@@ -38,9 +38,9 @@ def check_amp_skeleton(clip: PoselibClip, path: str | Path) -> None:
             path, f"skeleton has {clip.num_bodies} bodies ({', '.join(clip.node_names[:4])}, "
             f"...); only the 15-body AMP humanoid ({', '.join(BODY_NAMES[:3])}, ...) converts")
     if tuple(clip.node_names) != BODY_NAMES:
-        odd = [n for n, m in zip(clip.node_names, BODY_NAMES) if n != m]
-        raise MotionFileError(path, f"skeleton bodies {odd} are not humanoid28's "
-                              f"{[m for n, m in zip(clip.node_names, BODY_NAMES) if n != m]}")
+        pairs = [(n, m) for n, m in zip(clip.node_names, BODY_NAMES, strict=True) if n != m]
+        raise MotionFileError(path, f"skeleton bodies {[n for n, _ in pairs]} are not "
+                              f"humanoid28's {[m for _, m in pairs]}")
     want_parents = [-1] + [BODY_NAMES.index(b.parent) for b in BODIES[1:]]
     if clip.parents.tolist() != want_parents:
         raise MotionFileError(path, f"skeleton parents {clip.parents.tolist()} differ from "

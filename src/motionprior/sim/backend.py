@@ -31,7 +31,21 @@ class Backend(Protocol):
 
     def step(self, targets: np.ndarray) -> None: ...
 
+    def get_rows(self) -> dict[str, np.ndarray]:
+        """Everything the next step depends on, for exact checkpoint/resume."""
+        return {"qpos": self._qpos.copy(), "qvel": self._qvel.copy(), "ctrl": self._ctrl.copy(),
+                "qacc_warmstart": self._warm.copy(), "time": self._time.copy()}
+
+    def set_rows(self, rows: dict[str, np.ndarray]) -> None:
+        self._qpos[:], self._qvel[:], self._ctrl[:] = rows["qpos"], rows["qvel"], rows["ctrl"]
+        self._warm[:], self._time[:] = rows["qacc_warmstart"], rows["time"]
+        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
+
     def state(self) -> SimState: ...
+
+    def get_rows(self) -> dict[str, np.ndarray]: ...
+
+    def set_rows(self, rows: dict[str, np.ndarray]) -> None: ...
 
 
 class CpuBackend:
@@ -45,7 +59,7 @@ class CpuBackend:
         b = self.batch
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
         self._xpos, self._sensor = b.bind("xpos"), b.bind("sensordata")
-        self._act = b.bind("qacc_warmstart")
+        self._warm, self._time = b.bind("qacc_warmstart"), b.bind("time")
         b.reset()
 
     def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
@@ -66,6 +80,16 @@ class CpuBackend:
     def physics_only_step(self) -> None:
         """The same C call with no Python work around it (benchmark reference)."""
         self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_POS)
+
+    def get_rows(self) -> dict[str, np.ndarray]:
+        """Everything the next step depends on, for exact checkpoint/resume."""
+        return {"qpos": self._qpos.copy(), "qvel": self._qvel.copy(), "ctrl": self._ctrl.copy(),
+                "qacc_warmstart": self._warm.copy(), "time": self._time.copy()}
+
+    def set_rows(self, rows: dict[str, np.ndarray]) -> None:
+        self._qpos[:], self._qvel[:], self._ctrl[:] = rows["qpos"], rows["qvel"], rows["ctrl"]
+        self._warm[:], self._time[:] = rows["qacc_warmstart"], rows["time"]
+        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
 
     def state(self) -> SimState:
         return SimState(self._qpos, self._qvel, self._xpos[:, 1:], self._sensor)

@@ -1,0 +1,295 @@
+"""`motionprior motion list|info|convert` and `motionprior pose-error`.
+
+Bad clips raise MotionFileError, which the dispatcher (cli/main.py) prints as one line,
+"error: PATH: problem", with exit status 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+import tyro
+
+from motionprior.motion.errors import MotionFileError
+from motionprior.motion.motion import Motion
+
+
+@dataclass(frozen=True)
+class ListArgs:
+    """List clips: the built-in ones, or every clip file under FOLDER."""
+
+    folder: Annotated[tyro.conf.Positional[Path | None], tyro.conf.arg(metavar="[FOLDER]")] = None
+    """Folder to search recursively for .txt/.npy/.npz clips (default: the built-in clips)."""
+
+
+@dataclass(frozen=True)
+class InfoArgs:
+    """Summary, health report and (for poselib files) the conversion floor of one clip."""
+
+    clip: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="FILE|NAME")]
+    """Clip file (.txt DeepMimic, .npy poselib, .npz motionprior) or built-in name (walk)."""
+    json: bool = False
+    """Print the report as JSON instead of text."""
+
+
+@dataclass(frozen=True)
+class ConvertArgs:
+    """Convert a clip to the motionprior .npz format, applying only the fixes asked for.
+
+    Fixes run in the order dedup, clamp-limits, trim-loop, ground and are recorded in the
+    output's `fixes`. The output is written (atomically) only after everything succeeded.
+    """
+
+    src: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="IN")]
+    """Input clip file or built-in name."""
+    out: Annotated[tyro.conf.Positional[Path], tyro.conf.arg(metavar="OUT.npz")]
+    """Output file; must end in .npz and its folder must exist."""
+    dedup: bool = False
+    """Drop frames repeating the previous pose; fps is recomputed from the kept frames."""
+    ground: Literal["clip", "frame"] | None = None
+    """Shift root height so the lowest foot point is 0: once for the clip, or every frame."""
+    trim_loop: bool = False
+    """Cut to the best loop (last frame matches the new first frame) and mark it looping."""
+    clamp_limits: bool = False
+    """Clip hinge angles into the character's joint ranges."""
+
+
+@dataclass(frozen=True)
+class PoseErrorArgs:
+    """AMP pose error (metres, root-relative) between two clips' body positions.
+
+    Time-aligned: REF is resampled (motion.interpolate) at PRED's frame times and the common
+    prefix (up to the shorter duration) is compared. DTW: the whole of PRED against the whole
+    of the resampled REF, aligned by dynamic time warping.
+    """
+
+    pred: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="PRED")]
+    """Predicted clip: file or built-in name."""
+    ref: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="REF")]
+    """Reference clip: file or built-in name."""
+    dtw: bool = False
+    """Also report the pose error under dynamic time warping."""
+    json: bool = False
+    """Print the result as JSON."""
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _run_tyro(fn, argv: list[str]) -> object | int:
+    """Parse with tyro; --help and usage errors exit through SystemExit, returned as a code."""
+    try:
+        return fn(argv)
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+
+
+def _fk(motion: Motion) -> Motion:
+    from motionprior.sim.kinematics import with_kinematics
+
+    return motion if motion.body_pos is not None else with_kinematics(motion)
+
+
+def _is_poselib(path: Path) -> bool:
+    return path.suffix.lower() == ".npy"
+
+
+def _fmt_clip_row(name: str, frames: object, fps: object, dur: object, loop: object) -> str:
+    return f"{name:<42} {frames!s:>6} {fps!s:>8} {dur!s:>9} {loop!s:>5}"
+
+
+# --------------------------------------------------------------------------- list / info
+
+
+def cmd_list(args: ListArgs) -> int:
+    from motionprior.motion.io import list_clips
+
+    entries = list_clips(args.folder)
+    print(_fmt_clip_row("name", "frames", "fps", "duration", "loop"))
+    for e in entries:
+        if e.error is None:
+            print(_fmt_clip_row(e.name, e.frames, f"{e.fps:.2f}", f"{e.duration:.2f} s",
+                                "yes" if e.loop else "no"))
+    bad = [e for e in entries if e.error is not None]
+    if bad:
+        print("\nnot loadable:")
+        for e in bad:
+            print(f"  {e.name}: {e.error}")
+    return 0
+
+
+def info_report(clip: str) -> dict[str, object]:
+    """Everything `motion info` prints, as a JSON-able dict."""
+    from motionprior.motion import health
+    from motionprior.motion.io import load_motion, resolve_motion
+
+    path = resolve_motion(clip)
+    motion = _fk(load_motion(path))
+    report = {"summary": motion.summary(), "health": health.inspect(motion)}
+    report["findings"] = health.findings(report["health"], motion.fps)
+    if _is_poselib(path):
+        from motionprior.eval.floor import conversion_floor
+
+        report["conversion_floor"] = conversion_floor(path)
+    return report
+
+
+def _print_info(r: dict[str, object]) -> None:
+    s = r["summary"]
+    print(f"{s['name']}  ({s['source']})")
+    print(f"  {s['frames']} frames at {s['fps']} fps, {s['duration_s']} s, "
+          f"{'looping' if s['loop'] else 'not looping'}")
+    lo, hi = s["root_height_m"]
+    print(f"  mean root speed {s['mean_root_speed_mps']} m/s, root height {lo}..{hi} m")
+    print(f"  fixes applied: {', '.join(s['fixes']) or 'none'}")
+    h = r["health"]
+    d, g, lp = h["duplicates"], h["ground"], h["loop"]
+    print("health:")
+    print(f"  duplicated frames: {d['count']} ({d['unique_poses']} distinct poses"
+          f"{', every pose stored twice' if d['every_pose_twice'] else ''})")
+    print(f"  lowest foot point: min {g['min_m']:+.4f} m, max {g['max_m']:+.4f} m, first "
+          f"{g['first_m']:+.4f} m, last {g['last_m']:+.4f} m")
+    line = f"  loop: last->first {lp['last_to_first_m']:.4f} m"
+    if not lp["loops"]:
+        line += (f"; best loop start frame {lp['best_start_frame']} "
+                 f"({lp['best_start_m']:.4f} m from the last frame)")
+    print(line)
+    print(f"  joint-limit violations: {len(h['joint_limits']) or 'none'}")
+    for name, v in h["joint_limits"].items():
+        print(f"    {name}: {v['max_excess_rad']} rad beyond, {v['frames']} frames")
+    print(f"  angle wraps: {h['angle_wraps'] or 'none'}")
+    for f in r["findings"]:
+        print(f"  ! {f}")
+    if "conversion_floor" in r:
+        c = r["conversion_floor"]
+        print(f"conversion floor (file FK vs humanoid28 FK): mean {c['mean_m']:.3g} m, "
+              f"max {c['max_m']:.3g} m per frame")
+
+
+def cmd_info(args: InfoArgs) -> int:
+    report = info_report(args.clip)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        _print_info(report)
+    return 0
+
+
+# --------------------------------------------------------------------------- convert
+
+
+def convert(args: ConvertArgs) -> Motion:
+    """Load, fix and validate; returns the motion to write (nothing is written here)."""
+    from motionprior.motion import health
+    from motionprior.motion.io import load_motion, resolve_motion
+
+    out = args.out
+    if out.suffix.lower() != ".npz":
+        raise MotionFileError(out, "output must be a .npz file")
+    if not out.parent.is_dir():
+        raise MotionFileError(out, "output folder does not exist")
+    src = resolve_motion(args.src)
+    motion = load_motion(src)
+    steps = []
+    if args.dedup:
+        steps.append(("--dedup", health.dedup))
+    if args.clamp_limits:
+        steps.append(("--clamp-limits", health.clamp_limits))
+    if args.trim_loop:
+        steps.append(("--trim-loop", lambda m: health.trim_loop(_fk(m))))
+    if args.ground is not None:
+        steps.append(("--ground", lambda m: health.ground(_fk(m), args.ground)))
+    for flag, fix in steps:
+        try:
+            motion = fix(motion)
+        except ValueError as e:  # e.g. dedup of a clip that is one pose
+            raise MotionFileError(src, f"{flag}: {e}") from None
+    return motion.with_frames()  # FK is not stored
+
+
+def cmd_convert(args: ConvertArgs) -> int:
+    from motionprior.motion.npz import save_npz
+
+    motion = convert(args)
+    save_npz(motion, args.out)
+    print(f"wrote {args.out}: {motion.num_frames} frames at {motion.fps:.4g} fps, "
+          f"loop {'yes' if motion.loop else 'no'}, fixes: {', '.join(motion.fixes) or 'none'}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`motionprior motion SUBCOMMAND ...`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _run_tyro(lambda a: tyro.extras.subcommand_cli_from_dict(
+        {"list": ListArgs, "info": InfoArgs, "convert": ConvertArgs},
+        prog="motionprior motion", description="List, inspect and convert motion clips.",
+        args=a), argv)
+    if isinstance(args, int):
+        return args
+    if isinstance(args, ListArgs):
+        return cmd_list(args)
+    if isinstance(args, InfoArgs):
+        return cmd_info(args)
+    return cmd_convert(args)
+
+
+# --------------------------------------------------------------------------- pose-error
+
+
+def resample_to(motion: Motion, fps: float, duration: float) -> Motion:
+    """The motion sampled at `fps` over [0, duration] (no looping past its end)."""
+    from motionprior.motion.motion import interpolate
+
+    n = int(np.floor(duration * fps + 1e-9)) + 1
+    # as a non-looping clip: a looping one would wrap its end time onto frame 0's pose
+    s = interpolate(motion.with_frames(loop=False), np.arange(n) / fps)
+    return Motion(name=motion.name, source=motion.source, fps=fps, loop=False,
+                  root_pos=s["root_pos"], root_quat=s["root_quat"], joint_pos=s["joint_pos"])
+
+
+def pose_errors(pred: Motion, ref: Motion, dtw: bool) -> dict[str, object]:
+    """Time-aligned (common prefix at PRED's fps) and optionally DTW pose errors, metres."""
+    from motionprior.eval.pose_error import dtw_align, pose_error_per_frame
+    from motionprior.sim.kinematics import with_kinematics
+
+    same_rate = abs(ref.fps - pred.fps) <= 1e-6 * pred.fps
+    ref_full = ref if same_rate else resample_to(ref, pred.fps, ref.duration)
+    pred_k, ref_k = with_kinematics(pred), with_kinematics(ref_full)
+    n = min(pred_k.num_frames, ref_k.num_frames)
+    per_frame = pose_error_per_frame(pred_k.body_pos[:n], ref_k.body_pos[:n])
+    out: dict[str, object] = {
+        "pred": pred.name, "ref": ref.name, "fps": pred.fps,
+        "ref_resampled": not same_rate, "aligned_frames": n,
+        "time_aligned_m": float(per_frame.mean()), "time_aligned_max_m": float(per_frame.max()),
+    }
+    if dtw:
+        err, path_i, _ = dtw_align(pred_k.body_pos, ref_k.body_pos)
+        out["dtw_m"] = err
+        out["dtw_path_len"] = int(len(path_i))
+    return out
+
+
+def pose_error_main(argv: list[str] | None = None) -> int:
+    """`motionprior pose-error PRED REF [--dtw]`."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _run_tyro(lambda a: tyro.cli(PoseErrorArgs, prog="motionprior pose-error", args=a),
+                     argv)
+    if isinstance(args, int):
+        return args
+    from motionprior.motion.io import load_motion
+
+    r = pose_errors(load_motion(args.pred), load_motion(args.ref), args.dtw)
+    if args.json:
+        print(json.dumps(r, indent=2))
+        return 0
+    note = f", REF resampled to {r['fps']:.4g} fps" if r["ref_resampled"] else ""
+    print(f"time-aligned pose error: {r['time_aligned_m']:.6f} m (max frame "
+          f"{r['time_aligned_max_m']:.6f} m, {r['aligned_frames']} common frames{note})")
+    if args.dtw:
+        print(f"DTW pose error: {r['dtw_m']:.6f} m (path of {r['dtw_path_len']} steps)")
+    return 0

@@ -1,0 +1,84 @@
+"""Deterministic policy evaluation: pose error (time-aligned and DTW), episode length, falls."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import torch
+
+from motionprior.env.imitation import EnvConfig, ImitationEnv
+from motionprior.eval.pose_error import dtw_pose_error, pose_error
+from motionprior.motion.library import MotionLibrary
+from motionprior.motion.motion import Motion, interpolate
+
+
+def rollout_bodies(env: ImitationEnv, act, seconds: float) -> tuple[list[np.ndarray], np.ndarray,
+                                                                      np.ndarray]:
+    """Run every world once (its first episode, capped); returns per-world body positions
+    (T_i, 15, 3), whether each fell, and each world's reference (clip, start time)."""
+    n = env.num_envs
+    cap = int(round(seconds / env.dt))
+    obs = env.reset()
+    clip0, time0 = env.ref_clip.copy(), env.ref_time0.copy()
+    frames = np.zeros((cap, n, 15, 3))
+    length = np.full(n, cap)
+    fell = np.zeros(n, dtype=bool)
+    alive = np.ones(n, dtype=bool)
+    with torch.no_grad():
+        for t in range(cap):
+            obs, _, term, trunc, info = env.step(act(obs))
+            frames[t] = info["body_pos"]
+            ended = (term | trunc).cpu().numpy() & alive
+            fell |= term.cpu().numpy() & alive
+            length[ended] = t + 1
+            alive &= ~ended
+            if not alive.any():
+                break
+    return [frames[:length[i], i] for i in range(n)], fell, np.stack([clip0, time0], 1)
+
+
+def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarray:
+    return interpolate(ref, t0 + dt * np.arange(1, steps + 1))["body_pos"]
+
+
+def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
+    """DTW against a reference shorter than the rollout: mean over consecutive rollout segments
+    of the reference's length (a single clip cannot be warped onto several cycles)."""
+    if len(sim) <= len(ref):
+        return dtw_pose_error(sim, ref[:max(len(sim), 2)] if len(sim) < 2 else ref)
+    segs = [sim[i:i + len(ref)] for i in range(0, len(sim) - len(ref) + 1, len(ref))]
+    return float(np.mean([dtw_pose_error(s, ref) for s in segs]))
+
+
+def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32,
+             seconds: float = 20.0, references: dict[str, Motion] | None = None,
+             seed: int = 1234) -> dict:
+    """Evaluate `act(obs) -> actions` on `episodes` worlds started from the clip's beginning."""
+    cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=True,
+                  episode_s=seconds)
+    env = ImitationEnv(cfg, library, seed=seed)
+    bodies, fell, starts = rollout_bodies(env, act, seconds)
+    out: dict = {"episodes": episodes, "seconds_cap": seconds,
+                 "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
+                 "fall_rate": float(fell.mean())}
+    aligned, dtw = [], []
+    for b, (clip, t0) in zip(bodies, starts, strict=True):
+        if len(b) < 2:
+            continue
+        motion = library.motions[int(clip)]
+        ref = _reference_bodies(motion, t0, len(b), env.dt)
+        aligned.append(pose_error(b, ref))
+        dtw.append(dtw_pose_error(b, ref))
+    out["pose_error_m"] = float(np.mean(aligned)) if aligned else float("nan")
+    out["dtw_pose_error_m"] = float(np.mean(dtw)) if dtw else float("nan")
+    for name, ref in (references or {}).items():
+        if ref.loop:
+            vals = [dtw_pose_error(b, _reference_bodies(ref, 0.0, len(b), env.dt))
+                    for b in bodies if len(b) >= 2]
+        else:
+            vals = [segment_dtw(b, ref.body_pos) for b in bodies if len(b) >= 2]
+        out[f"dtw_pose_error_m/{name}"] = float(np.mean(vals)) if vals else float("nan")
+    if env.task.has_reward:
+        out["task"] = env.cfg.task.name
+    return out

@@ -1,0 +1,229 @@
+"""The training loop: PPO on `ImitationEnv`, with an adversarial motion prior as an addition.
+
+One iteration: roll out `num_steps` in every world; score all transitions with the
+discriminators in one batch; mix style and task rewards with the weighting strategy; PPO update;
+discriminator update from the replay buffer and motion-library windows; weighting update.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+
+from motionprior.amp.discriminator import DiscriminatorConfig
+from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
+from motionprior.amp.prior import AdversarialPrior, StyleTerm
+from motionprior.amp.weighting import WeightingConfig, make_weighting
+from motionprior.env.imitation import EnvConfig, ImitationEnv, data_windows
+from motionprior.motion.library import MotionLibrary
+from motionprior.rl.ppo import PPO, PPOConfig
+
+
+@dataclass
+class TrainConfig:
+    motion: str = "walk"
+    """Training clip: a built-in name (see `motionprior motion list`), a clip file, or a YAML
+    manifest of clips with weights."""
+    reward: Literal["amp", "tracking"] = "amp"
+    """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
+    against the time-synchronised reference: the Tracking baseline)."""
+    variant: Literal["amp", "hierarchical"] = "amp"
+    """Discriminators: 'amp' (one, on s_t, s_t+1) or 'hierarchical' (local + global window)."""
+    global_window: int = 10
+    """Hierarchical: states in the global discriminator's window (10 at 30 Hz ~ 0.33 s)."""
+    beta: float = 0.5
+    """Hierarchical: r_S = beta r_local + (1 - beta) r_global."""
+    num_steps: int = 16
+    """Rollout steps per world per iteration."""
+    max_samples: int = 2_000_000
+    """Stop after this many environment samples."""
+    max_minutes: float = 0.0
+    """Stop after this many wall-clock minutes (0: no limit)."""
+    disc_steps: int = 2
+    """Discriminator minibatch steps per iteration."""
+    eval_every: int = 50
+    """Iterations between pose-error evaluations (0: never)."""
+    eval_episodes: int = 8
+    """Episodes of each periodic evaluation."""
+    eval_seconds: float = 10.0
+    """Episode cap of each periodic evaluation (s)."""
+    checkpoint_every: int = 25
+    """Iterations between checkpoints (the last one is always written)."""
+    seed: int = 0
+    """Seed of every random generator."""
+    device: str = "cpu"
+    """Torch device of the networks."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
+    weighting: WeightingConfig = field(default_factory=WeightingConfig)
+
+
+def style_inputs(cfg: TrainConfig) -> list[StyleInput]:
+    if cfg.variant == "hierarchical":
+        return hierarchical(cfg.global_window, cfg.beta)
+    return plain_amp()
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, library: MotionLibrary):
+        self.cfg = cfg
+        self.device = torch.device(cfg.device)
+        self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
+        history = max([s.window for s in self.inputs] + [2])
+        env_cfg = EnvConfig(**{**asdict_shallow(cfg.env), "history": history,
+                               "tracking": cfg.reward == "tracking"})
+        self.env = ImitationEnv(env_cfg, library, seed=cfg.seed, device=self.device)
+        self.generator = torch.Generator().manual_seed(cfg.seed + 1)
+        self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
+                       cfg.num_steps, self.device, torch.Generator().manual_seed(cfg.seed + 2))
+        torch.manual_seed(cfg.seed)
+        self.prior = AdversarialPrior([
+            StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
+            for s in self.inputs]) if self.inputs else None
+        has_task = self.env.task.has_reward
+        self.weighting = make_weighting(cfg.weighting, has_task)
+        n, t = env_cfg.num_envs, cfg.num_steps
+        self._windows = torch.zeros(t, n, history, self.env.history.shape[-1])
+        self._valid = torch.zeros(t, n, dtype=torch.bool)
+        self._task_r = torch.zeros(t, n)
+        self._track_r = torch.zeros(t, n)
+        self.iteration = 0
+        self.samples = 0
+        self.obs = self.env.reset()
+        self.timing = {"physics": 0.0, "inference": 0.0, "update": 0.0}
+        self._episode_len: list[float] = []
+        self._ep_steps = torch.zeros(n)
+
+    # ----- one iteration ---------------------------------------------------------------
+    def iterate(self) -> dict[str, float]:
+        cfg, env, ppo = self.cfg, self.env, self.ppo
+        tic = time.perf_counter
+        phys = infer = 0.0
+        finished: list[torch.Tensor] = []
+        for step in range(cfg.num_steps):
+            t0 = tic()
+            actions = ppo.act(self.obs)
+            t1 = tic()
+            obs, task_r, term, trunc, info = env.step(actions)
+            t2 = tic()
+            ppo.process_env_step(task_r, term, trunc, info["final_obs"])
+            self._windows[step] = info["window"]
+            self._valid[step] = info["valid"]
+            self._task_r[step] = task_r
+            if "tracking_reward" in info:
+                self._track_r[step] = info["tracking_reward"]
+            self._ep_steps += 1
+            done = term | trunc
+            if done.any():
+                finished.append(self._ep_steps[done].clone())
+                self._ep_steps[done] = 0
+            self.obs = obs
+            phys += t2 - t1
+            infer += (t1 - t0) + (tic() - t2)
+        t3 = tic()
+        metrics = self._rewards()
+        ppo.compute_returns(self.obs)
+        metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
+        if self.prior is not None:
+            flat = self._windows.flatten(0, 1)[self._valid.flatten()]
+            self.prior.observe_policy([s(flat) for s in self.inputs])
+            metrics.update({f"disc/{k}": v for k, v in self.prior.update(
+                self._data_inputs, cfg.disc_steps, self.generator).items()})
+        upd = tic() - t3
+        self.iteration += 1
+        self.samples += cfg.num_steps * env.num_envs
+        for k, v in (("physics", phys), ("inference", infer), ("update", upd)):
+            self.timing[k] += v
+        if finished:
+            self._episode_len = torch.cat(finished).tolist()[-200:]
+        n = cfg.num_steps * env.num_envs
+        metrics.update({
+            "iteration": self.iteration, "samples": self.samples,
+            "episode_length": float(np.mean(self._episode_len)) if self._episode_len else 0.0,
+            "sps/total": n / (phys + infer + upd), "sps/physics": n / max(phys, 1e-9),
+            "time/physics_frac": phys / (phys + infer + upd),
+            "bad_states": env.bad_state_count,
+        })
+        return metrics
+
+    def _data_inputs(self, n: int) -> list[torch.Tensor]:
+        h = self._windows.shape[2]
+        w = data_windows(self.env.library, n, h, self.env.dt, self.generator, self.device)
+        return [s(w) for s in self.inputs]
+
+    def _rewards(self) -> dict[str, float]:
+        """Write the iteration's rewards into PPO storage; returns their means."""
+        storage = self.ppo.storage
+        task = self._task_r if self.env.task.has_reward else None
+        out: dict[str, float] = {}
+        if self.prior is None:  # tracking baseline: imitation reward in the style slot
+            style = self._track_r
+            out["reward/tracking"] = float(style.mean())
+        else:
+            flat = self._windows.flatten(0, 1)
+            style, per = self.prior.reward([s(flat) for s in self.inputs])
+            style = style.reshape(self._task_r.shape)
+            for k, v in per.items():
+                out[f"reward/style_{k}"] = float(v.mean())
+        style = torch.where(self._valid, style, torch.zeros_like(style))
+        storage.rewards[:] = self.weighting.combine(task, style).to(storage.rewards)
+        mean_task = float(self._task_r.mean()) if task is not None else None
+        self.weighting.update(mean_task, float(style.mean()))
+        out["reward/style"] = float(style.mean())
+        out["reward/task"] = float(self._task_r.mean())
+        out["reward/total"] = float(storage.rewards.mean())
+        out.update({f"weighting/{k}": v for k, v in self.weighting.metrics().items()})
+        return out
+
+    # ----- state -------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "iteration": self.iteration, "samples": self.samples,
+            "ppo": self.ppo.state_dict(),
+            "prior": self.prior.state_dict() if self.prior is not None else {},
+            "weighting": self.weighting.state_dict(),
+            "env": self.env.state_dict(),
+            "generator": self.generator.get_state(),
+            "obs": self.obs, "ep_steps": self._ep_steps,
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        self.iteration, self.samples = int(state["iteration"]), int(state["samples"])
+        self.ppo.load_state_dict(state["ppo"])
+        if self.prior is not None:
+            self.prior.load_state_dict(state["prior"])
+        self.weighting.load_state_dict(state["weighting"])
+        self.env.load_state_dict(state["env"])
+        self.generator.set_state(state["generator"])
+        self.obs = state["obs"]
+        self._ep_steps = state["ep_steps"]
+        torch.set_rng_state(state["torch_rng"])
+
+
+def asdict_shallow(obj) -> dict:
+    """Dataclass fields without recursing into nested dataclasses (unlike `asdict`)."""
+    return {k: getattr(obj, k) for k in obj.__dataclass_fields__}
+
+
+def to_jsonable(cfg) -> dict:
+    return json.loads(json.dumps(asdict(cfg), default=str))
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    """Atomic: write a temp file beside the target, then rename over it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    return torch.load(path, map_location="cpu", weights_only=True)
