@@ -59,6 +59,8 @@ class TrainConfig:
     """Seed of every random generator."""
     device: str = "cpu"
     """Torch device of the networks."""
+    torch_threads: int = 0
+    """Torch intra-op threads (0: torch's default). Use 1 when several runs share the cores."""
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
@@ -75,6 +77,8 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, library: MotionLibrary):
         self.cfg = cfg
         self.device = torch.device(cfg.device)
+        if cfg.torch_threads:
+            torch.set_num_threads(cfg.torch_threads)
         self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
         history = max([s.window for s in self.inputs] + [2])
         env_cfg = EnvConfig(**{**asdict_shallow(cfg.env), "history": history,

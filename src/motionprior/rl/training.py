@@ -33,8 +33,13 @@ def build_library(motion: str) -> MotionLibrary:
 
 
 def _progress(enabled: bool):
-    from rich.progress import (BarColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(TextColumn("[bold]train"), BarColumn(), TextColumn("{task.completed:,.0f}/"
                     "{task.total:,.0f} samples"), TextColumn("{task.fields[info]}"),

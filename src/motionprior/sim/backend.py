@@ -31,16 +31,6 @@ class Backend(Protocol):
 
     def step(self, targets: np.ndarray) -> None: ...
 
-    def get_rows(self) -> dict[str, np.ndarray]:
-        """Everything the next step depends on, for exact checkpoint/resume."""
-        return {"qpos": self._qpos.copy(), "qvel": self._qvel.copy(), "ctrl": self._ctrl.copy(),
-                "qacc_warmstart": self._warm.copy(), "time": self._time.copy()}
-
-    def set_rows(self, rows: dict[str, np.ndarray]) -> None:
-        self._qpos[:], self._qvel[:], self._ctrl[:] = rows["qpos"], rows["qvel"], rows["ctrl"]
-        self._warm[:], self._time[:] = rows["qacc_warmstart"], rows["time"]
-        self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
-
     def state(self) -> SimState: ...
 
     def get_rows(self) -> dict[str, np.ndarray]: ...

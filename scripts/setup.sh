@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Create or refresh the project's virtual environment (.venv), idempotently.
+# torch is pinned through constraints.txt to the CPU build that lies on this machine's disk.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+stamp=.venv/.motionprior-installed
+want=$(cat pyproject.toml constraints.txt | sha256sum | cut -d' ' -f1)
+if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ] || ! .venv/bin/python -c "import motionprior, torch, mujoco" 2>/dev/null; then
+  .venv/bin/pip install -q -c constraints.txt torch==2.13.0
+  .venv/bin/pip install -q -c constraints.txt -e ".[dev]"
+  echo "$want" > "$stamp"
+fi
