@@ -145,6 +145,23 @@ def joint_ranges() -> np.ndarray:
     return np.array([h.range for h in HINGES], dtype=np.float64)
 
 
+def pd_offset_scale() -> tuple[np.ndarray, np.ndarray]:
+    """Action -> PD target map, target = offset + action * scale (IsaacGymEnvs' AMP scheme).
+
+    Ball-joint hinges are centred on zero with a symmetric scale of 1.2 x their largest limit
+    (capped at pi), so a zero action is the upright default pose; knees and elbows span
+    1.4 x their range around its middle.
+    """
+    offset, scale = np.zeros(NUM_DOF), np.zeros(NUM_DOF)
+    for i, h in enumerate(HINGES):
+        lo, hi = h.range
+        if h.axis == REVOLUTE_AXIS:
+            offset[i], scale[i] = 0.5 * (lo + hi), 0.7 * (hi - lo)
+        else:
+            offset[i], scale[i] = 0.0, min(1.2 * max(abs(lo), abs(hi)), np.pi)
+    return offset, scale
+
+
 def _fmt(v: tuple[float, ...] | np.ndarray) -> str:
     return " ".join(f"{float(x):.6g}" for x in v)
 

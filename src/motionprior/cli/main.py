@@ -45,6 +45,21 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
         return view_cmd.main(argv)
 
+    def render(argv: list[str]) -> int:
+        from motionprior.cli import render_cmd
+
+        return render_cmd.main(argv)
+
+    def serve(argv: list[str]) -> int:
+        from motionprior.cli import serve_cmd
+
+        return serve_cmd.main(argv)
+
+    def plot(argv: list[str]) -> int:
+        from motionprior.cli import plot_cmd
+
+        return plot_cmd.main(argv)
+
     return {
         "demo": ("load the built-in walk, play it on the character, print pose errors", demo),
         "motion": ("list, inspect and convert motion clips", motion),
@@ -53,6 +68,9 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
         "eval": ("evaluate a trained policy", evaluate),
         "bench": ("benchmarks: env, train", bench),
         "view": ("play a clip in MuJoCo's interactive viewer", view),
+        "render": ("video (mp4/gif) of a clip or a policy with its reference ghost", render),
+        "serve": ("browser viewer of a clip, a dataset or a policy rollout", serve),
+        "plot": ("PNG learning curves of one or several runs", plot),
     }
 
 

@@ -131,7 +131,7 @@ def save_config(cfg: TrainConfig, path: Path) -> None:
 
 @dataclass(frozen=True)
 class EvalArgs:
-    target: Path
+    target: tyro.conf.Positional[Path]
     """A run folder (uses its best checkpoint, else last) or a checkpoint file."""
     episodes: int = 32
     """Number of evaluation episodes."""

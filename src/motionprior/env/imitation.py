@@ -3,8 +3,10 @@ AMP observes them. Torch tensors in and out; simulation behind the `Backend` bou
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 import torch
 
@@ -13,9 +15,10 @@ from motionprior.env import features as F
 from motionprior.env import rotations as R
 from motionprior.env.rewards import tracking_reward
 from motionprior.env.tasks import TaskConfig, make_task
+from motionprior.motion import quat as Q
 from motionprior.motion.library import MotionLibrary
 from motionprior.sim.backend import Backend, CpuBackend
-from motionprior.sim.kinematics import motion_qpos, motion_qvel
+from motionprior.sim.kinematics import body_positions, motion_qpos, motion_qvel
 
 STATE_DIM = 3 + 4 + 3 + 3 + 28 + 28 + 3 * len(F.KEY_BODY_IDS)  # a flattened KinState
 
@@ -39,7 +42,7 @@ class EnvConfig:
     early_termination: bool = True
     """Terminate when a body other than the feet touches the ground."""
     action_scale: float = 1.0
-    """PD target = joint-range middle + action * action_scale * half range."""
+    """Multiplies the action-to-PD-target scale of `humanoid28.pd_offset_scale`."""
     history: int = 2
     """States kept for discriminator windows (2 = one transition s_t, s_t+1)."""
     tracking: bool = False
@@ -88,9 +91,8 @@ class ImitationEnv:
                                              cfg.nthread or _usable_cores())
         self.generator = torch.Generator().manual_seed(seed)
         self.task = make_task(cfg.task, cfg.num_envs, self.device)
-        ranges = humanoid28.joint_ranges()
-        self._mid = ranges.mean(axis=1)
-        self._half = 0.5 * (ranges[:, 1] - ranges[:, 0]) * cfg.action_scale
+        offset, scale = humanoid28.pd_offset_scale()
+        self._mid, self._half = offset, scale * cfg.action_scale
         self.max_steps = int(round(cfg.episode_s * cfg.policy_hz))
         n = cfg.num_envs
         self.steps = torch.zeros(n, dtype=torch.long)
@@ -144,6 +146,8 @@ class ImitationEnv:
         qvel = np.zeros((len(ids), self.model.nv))
         # default-pose worlds start at the reference's ground position, facing its heading
         qpos[:, :2] = s["root_pos"][:, :2]
+        qpos[:, 3:7] = Q.quat_from_axis_angle(np.array([0.0, 0.0, 1.0]),
+                                              Q.heading_angle(s["root_quat"]))
         qpos[rsi] = motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])[rsi]
         qvel[rsi] = motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
                                 s["joint_vel"])[rsi]
@@ -158,8 +162,8 @@ class ImitationEnv:
             # reference worlds get the reference's past as their history window
             k = self.cfg.history
             past = (times[rsi, None] - self.dt * np.arange(k - 1, 0, -1)[None, :]).reshape(-1)
-            ref = F.KinState.from_motion_state(lib.state(np.repeat(clips[rsi], k - 1), past),
-                                               self.device)
+            ref = F.KinState.from_motion_state(
+                reference_state(lib, np.repeat(clips[rsi], k - 1), past, self.model), self.device)
             hist[torch.as_tensor(rsi), :-1] = state_to_vec(ref).reshape(-1, k - 1, STATE_DIM)
         self.history[tid] = hist
 
@@ -197,11 +201,13 @@ class ImitationEnv:
         self.steps += 1
         raw = self.backend.state()
         bad_np = ~(np.isfinite(raw.qpos).all(1) & np.isfinite(raw.qvel).all(1)) | (
-            np.abs(raw.qvel).max(1) > self.cfg.max_qvel)
+            np.abs(raw.qvel).max(1) > self.cfg.max_qvel) | raw.diverged
         if bad_np.any():
-            # a blown-up world must never reach the learner: zero it before reading
-            raw.qpos[bad_np] = self._default_qpos
-            raw.qvel[bad_np] = 0.0
+            # a blown-up world must never reach the learner: put it in the default pose, with
+            # its body positions recomputed (writing qpos alone would leave NaN in xpos)
+            ids = np.nonzero(bad_np)[0]
+            self.backend.set_state(ids, np.tile(self._default_qpos, (len(ids), 1)),
+                                   np.zeros((len(ids), self.model.nv)))
         state = self.sim_state()
         bad = torch.as_tensor(bad_np, device=self.device)
         vec = state_to_vec(state)
@@ -212,7 +218,7 @@ class ImitationEnv:
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
         if self.cfg.tracking:
-            ref = self.library.state(self.ref_clip, self.reference_time())
+            ref = reference_state(self.library, self.ref_clip, self.reference_time(), self.model)
             info["tracking_reward"] = tracking_reward(
                 state, F.KinState.from_motion_state(ref, self.device))
         height = state.root_pos[:, 2]
@@ -239,6 +245,25 @@ class ImitationEnv:
         return obs, reward, terminated, truncated, info
 
 
+@functools.cache
+def _fk_model() -> mujoco.MjModel:
+    return humanoid28.build_model()
+
+
+def reference_state(library: MotionLibrary, clips: np.ndarray, times: np.ndarray,
+                    model: mujoco.MjModel | None = None) -> dict[str, np.ndarray]:
+    """`library.state` with body positions by forward kinematics of the interpolated pose.
+
+    The library blends its frames' body positions linearly, which between frames is no pose
+    of the character (hands and feet cut their arcs: up to 3.5 mm on the walk); simulated
+    states are FK of their pose, so reference states must be too, or the discriminator could
+    tell demo from policy by that alone."""
+    s = library.state(clips, times)
+    qpos = motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])
+    s["body_pos"] = body_positions(model or _fk_model(), qpos)
+    return s
+
+
 def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
                  generator: torch.Generator, device: torch.device | str = "cpu") -> torch.Tensor:
     """(n, history, STATE_DIM) windows of reference states, the discriminator's data samples,
@@ -248,6 +273,6 @@ def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
     times = library.sample_times(clips, generator) + np.where(
         library._loop[clips], 0.0, np.minimum(span, library.durations[clips]))
     past = times[:, None] - dt * np.arange(history - 1, -1, -1)[None, :]
-    s = library.state(np.repeat(clips, history), past.reshape(-1))
+    s = reference_state(library, np.repeat(clips, history), past.reshape(-1))
     vec = state_to_vec(F.KinState.from_motion_state(s, device))
     return vec.reshape(n, history, STATE_DIM)

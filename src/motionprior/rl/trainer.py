@@ -79,6 +79,7 @@ class Trainer:
         self.device = torch.device(cfg.device)
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
+        torch.manual_seed(cfg.seed)  # network initialisation
         self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
         history = max([s.window for s in self.inputs] + [2])
         env_cfg = EnvConfig(**{**asdict_shallow(cfg.env), "history": history,
@@ -87,7 +88,6 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed + 1)
         self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
                        cfg.num_steps, self.device, torch.Generator().manual_seed(cfg.seed + 2))
-        torch.manual_seed(cfg.seed)
         self.prior = AdversarialPrior([
             StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
             for s in self.inputs]) if self.inputs else None

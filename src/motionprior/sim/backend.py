@@ -22,6 +22,7 @@ class SimState:
     qvel: np.ndarray  # (N, nv)
     xpos: np.ndarray  # (N, nbody, 3), world body excluded
     ground_contact: np.ndarray  # (N, nsensor) >0 where a non-foot body touches the floor
+    diverged: np.ndarray  # (N,) bool: MuJoCo reset the world for a bad state in the last step
 
 
 class Backend(Protocol):
@@ -38,6 +39,13 @@ class Backend(Protocol):
     def set_rows(self, rows: dict[str, np.ndarray]) -> None: ...
 
 
+# MuJoCo resets a world whose qpos, qvel or qacc blows up to the model defaults and only counts
+# a warning, so a diverged world would otherwise reappear standing at the origin unnoticed.
+_DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                         mujoco.mjtWarning.mjWARN_BADQVEL,
+                                         mujoco.mjtWarning.mjWARN_BADQACC)]
+
+
 class CpuBackend:
     """N worlds on `mujoco.batch.Batch`; all substeps of a policy step run inside one C call."""
 
@@ -51,6 +59,11 @@ class CpuBackend:
         self._xpos, self._sensor = b.bind("xpos"), b.bind("sensordata")
         self._warm, self._time = b.bind("qacc_warmstart"), b.bind("time")
         b.reset()
+        self._warn_seen = self._divergence_warnings()
+        self._diverged = np.zeros(num_envs, dtype=bool)
+
+    def _divergence_warnings(self) -> np.ndarray:
+        return self.batch.warning[:, _DIVERGENCE_WARNINGS, 1].sum(1)  # (lastinfo, number)
 
     def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         if len(ids) == 0:
@@ -61,11 +74,17 @@ class CpuBackend:
         self._ctrl[ids] = qpos[:, 7:]  # hold the new pose until the next action arrives
         # positions and contacts of the new state for the first observation
         self.batch.forward(ids, stage=mujoco.mjtStage.mjSTAGE_ACC)
+        # reset zeroes the worlds' counters; a bad state written here counts at the next step
+        self._warn_seen[ids] = 0
+        self._diverged[ids] = False
 
     def step(self, targets: np.ndarray) -> None:
         self._ctrl[:] = targets
         # stage POS: body positions describe the new state, as the observation needs
         self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_POS)
+        count = self._divergence_warnings()
+        self._diverged = count != self._warn_seen
+        self._warn_seen = count
 
     def physics_only_step(self) -> None:
         """The same C call with no Python work around it (benchmark reference)."""
@@ -79,7 +98,8 @@ class CpuBackend:
     def set_rows(self, rows: dict[str, np.ndarray]) -> None:
         self._qpos[:], self._qvel[:], self._ctrl[:] = rows["qpos"], rows["qvel"], rows["ctrl"]
         self._warm[:], self._time[:] = rows["qacc_warmstart"], rows["time"]
+        # the counters are left as they were: a bad row MuJoCo resets here counts at next step
         self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_POS)
 
     def state(self) -> SimState:
-        return SimState(self._qpos, self._qvel, self._xpos[:, 1:], self._sensor)
+        return SimState(self._qpos, self._qvel, self._xpos[:, 1:], self._sensor, self._diverged)

@@ -42,3 +42,17 @@ def with_kinematics(motion: Motion, model: mujoco.MjModel | None = None) -> Moti
     pos, quat = forward_kinematics(model, motion_qpos(motion.root_pos, motion.root_quat,
                                                       motion.joint_pos))
     return replace(motion, body_pos=pos, body_quat=quat)
+
+
+def body_positions(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """(N, 15, 3) body positions of N configurations, for the few thousand interpolated poses
+    of a discriminator batch: mj_kinematics on one MjData skips the collision and inertia work
+    of a Batch's position stage (about 3x faster at that size)."""
+    qpos = np.asarray(qpos, dtype=np.float64).reshape(-1, model.nq)
+    data = mujoco.MjData(model)
+    out = np.empty((qpos.shape[0], model.nbody - 1, 3))
+    for i, q in enumerate(qpos):
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        out[i] = data.xpos[1:]
+    return out

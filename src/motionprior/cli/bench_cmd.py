@@ -1,0 +1,169 @@
+"""`motionprior bench env` and `motionprior bench train`: throughput against the physics floor.
+
+Each bench measures, in the same run and configuration, the physics alone (the same
+`mujoco.batch` call with no Python work around it) and the real thing, and prints their ratio:
+what the Python side (actions, PD targets, observations, features, resets; for training also
+inference, PPO and discriminator updates) costs on top of the simulator.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+import tyro
+
+from motionprior.env.imitation import EnvConfig, ImitationEnv, _usable_cores
+from motionprior.env.tasks import TaskConfig
+
+
+@dataclass(frozen=True)
+class EnvBench:
+    """Physics-only vs full `ImitationEnv.step` samples/s for several numbers of worlds."""
+
+    sizes: tuple[int, ...] = (256, 512, 1024)
+    """Numbers of parallel worlds to measure."""
+    steps: int = 30
+    """Policy steps per timed segment (30 = one second of simulated time at 30 Hz)."""
+    rounds: int = 3
+    """Alternating physics-only / env segments per size; the median of each is reported
+    (alternating keeps both measurements under the same background load)."""
+    nthread: int = 0
+    """Simulation threads (0: all usable cores)."""
+    motion: str = "walk"
+    """Clip the env resets from (built-in name, file or YAML manifest)."""
+    task: Literal["none", "heading"] = "none"
+    """Task whose observation and reward the env computes."""
+    tracking: bool = False
+    """Also compute the tracking reward against the reference each step."""
+    target: float = 0.8
+    """Ratio env / physics-only that counts as met."""
+
+
+@dataclass(frozen=True)
+class TrainBench:
+    """End-to-end training samples/s vs physics-only samples/s of the same configuration."""
+
+    num_envs: int = 512
+    """Parallel worlds."""
+    num_steps: int = 16
+    """Rollout steps per world per iteration."""
+    iterations: int = 3
+    """Timed iterations, after one untimed warm-up iteration."""
+    nthread: int = 0
+    """Simulation threads (0: all usable cores)."""
+    torch_threads: int = 0
+    """Torch intra-op threads (0: torch's default)."""
+    motion: str = "walk"
+    """Training clip (built-in name, file or YAML manifest)."""
+    reward: Literal["amp", "tracking"] = "amp"
+    """Style source, as `motionprior train --reward`."""
+    variant: Literal["amp", "hierarchical"] = "amp"
+    """Discriminators, as `motionprior train --variant`."""
+    target: float = 0.5
+    """Ratio training / physics-only that counts as met."""
+
+
+def _header(nthread: int) -> str:
+    cores = _usable_cores()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (f"simulation threads {nthread or cores} of {cores} usable cores; load average "
+            f"{load:.2f} (other processes on these cores lower both columns)")
+
+
+def _physics_only_sps(env: ImitationEnv, calls: int) -> float:
+    """Worlds x calls / s of the bare batch step, from fresh resets, holding zero actions."""
+    env.reset()
+    env.backend.step(env.targets(torch.zeros(env.num_envs, env.num_actions)))
+    tic = time.perf_counter()
+    for _ in range(calls):
+        env.backend.physics_only_step()
+    return env.num_envs * calls / (time.perf_counter() - tic)
+
+
+def _env_sps(env: ImitationEnv, steps: int, generator: torch.Generator) -> float:
+    """Worlds x steps / s of env.step with uniform random actions (drawn before timing)."""
+    env.reset()
+    actions = [2 * torch.rand(env.num_envs, env.num_actions, generator=generator) - 1
+               for _ in range(steps)]
+    tic = time.perf_counter()
+    for a in actions:
+        env.step(a)
+    return env.num_envs * steps / (time.perf_counter() - tic)
+
+
+def _verdict(ratio: float, target: float) -> str:
+    return "ok" if ratio >= target else "below"
+
+
+def bench_env(args: EnvBench) -> int:
+    from motionprior.rl.training import build_library
+
+    library = build_library(args.motion)
+    print(_header(args.nthread))
+    print(f"env step = actions, PD targets, physics, observations, features, resets; "
+          f"{args.rounds} x {args.steps} steps per size, medians; target ratio {args.target}")
+    print(f"{'N':>6} {'physics-only/s':>15} {'env/s':>10} {'ratio':>6} {'target':>6}")
+    g = torch.Generator().manual_seed(0)
+    for n in args.sizes:
+        cfg = EnvConfig(num_envs=n, nthread=args.nthread, tracking=args.tracking,
+                        task=TaskConfig(name=args.task))
+        env = ImitationEnv(cfg, library, seed=0)
+        env.reset()
+        env.step(torch.zeros(n, env.num_actions))  # first-call costs stay out of the timing
+        phys, full = [], []
+        for _ in range(args.rounds):
+            phys.append(_physics_only_sps(env, args.steps))
+            full.append(_env_sps(env, args.steps, g))
+        p, f = statistics.median(phys), statistics.median(full)
+        print(f"{n:>6} {p:>15,.0f} {f:>10,.0f} {f / p:>6.2f} {_verdict(f / p, args.target):>6}")
+    return 0
+
+
+def bench_train(args: TrainBench) -> int:
+    from motionprior.rl.trainer import TrainConfig, Trainer
+    from motionprior.rl.training import build_library
+
+    cfg = TrainConfig(motion=args.motion, reward=args.reward, variant=args.variant,
+                      num_steps=args.num_steps, torch_threads=args.torch_threads,
+                      eval_every=0, env=EnvConfig(num_envs=args.num_envs, nthread=args.nthread))
+    trainer = Trainer(cfg, build_library(args.motion))
+    print(_header(args.nthread))
+    trainer.iterate()  # warm-up: allocations, first discriminator batches
+    start = dict(trainer.timing)
+    tic = time.perf_counter()
+    for _ in range(args.iterations):
+        trainer.iterate()
+    wall = time.perf_counter() - tic
+    samples = args.iterations * args.num_steps * args.num_envs
+    train_sps = samples / wall
+    phys_sps = _physics_only_sps(trainer.env, args.iterations * args.num_steps)
+    spent = {k: trainer.timing[k] - start[k] for k in trainer.timing}
+    ratio = train_sps / phys_sps
+    print(f"N={args.num_envs} x {args.num_steps} steps x {args.iterations} iterations, "
+          f"reward={args.reward}, variant={args.variant}")
+    print(f"  training (end to end)  {train_sps:>10,.0f} samples/s")
+    print(f"  physics only           {phys_sps:>10,.0f} samples/s")
+    print(f"  ratio                  {ratio:>10.2f}  (target {args.target}: "
+          f"{_verdict(ratio, args.target)})")
+    print("  time shares: " + ", ".join(f"{k} {v / wall:.0%}" for k, v in spent.items()))
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    """Benchmarks: `env` (env.step vs bare physics) and `train` (training vs bare physics)."""
+    args = tyro.extras.subcommand_cli_from_dict(
+        {"env": EnvBench, "train": TrainBench}, prog="motionprior bench", args=argv,
+        description=inspect.cleandoc(main.__doc__ or ""))
+    if isinstance(args, EnvBench):
+        return bench_env(args)
+    if isinstance(args, TrainBench):
+        return bench_train(args)
+    print(f"motionprior bench: unknown benchmark {args!r}", file=sys.stderr)
+    return 2

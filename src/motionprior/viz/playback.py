@@ -1,0 +1,158 @@
+"""What the videos and the browser viewer show, precomputed as frames of MuJoCo qpos.
+
+A clip plays kinematically. A policy is rolled out in `ImitationEnv` worlds started from the
+reference (rsi), with the reference at the same time (`env.reference_time()`: the world's
+reference start plus elapsed steps) as the ghost and the AMP pose error of every frame.
+A world that falls is reset by the env and carries on; `resets` counts those episodes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from motionprior.motion.errors import MotionFileError
+from motionprior.motion.io import list_clips, load_motion
+from motionprior.motion.library import MotionLibrary, read_manifest
+from motionprior.motion.motion import Motion, interpolate
+
+
+@dataclass(frozen=True)
+class Playback:
+    """Frames sampled at `fps`: the character(s) and, for policies, the reference ghost."""
+
+    name: str
+    fps: float
+    qpos: np.ndarray  # (F, W, nq) for W worlds
+    ghost_qpos: np.ndarray | None = None  # (F, W, nq) time-synchronised reference
+    pose_error: np.ndarray | None = None  # (F, W) AMP pose error of each frame, metres
+    resets: np.ndarray | None = None  # (F, W) episodes that ended (falls) up to each frame
+
+    @property
+    def num_frames(self) -> int:
+        return self.qpos.shape[0]
+
+    @property
+    def num_worlds(self) -> int:
+        return self.qpos.shape[1]
+
+
+def is_policy(target: str | Path) -> bool:
+    """A run folder (with a checkpoint) or a `.pt` checkpoint, as opposed to motion clips."""
+    p = Path(target)
+    if p.is_dir():
+        return (p / "last.pt").exists() or (p / "best.pt").exists()
+    return p.suffix == ".pt" and p.is_file()
+
+
+def load_clips(target: str | Path) -> dict[str, Motion]:
+    """Clips by name from a clip (file or built-in name), a YAML manifest or a folder."""
+    p = Path(target)
+    if p.suffix.lower() in (".yaml", ".yml"):
+        pairs = [(Path(f).stem, load_motion(f)) for f, _ in read_manifest(p)]
+    elif p.is_dir():
+        pairs = [(e.name, load_motion(e.path)) for e in list_clips(p) if e.error is None]
+        if not pairs:
+            raise MotionFileError(p, "no readable clip in this folder")
+    else:
+        motion = load_motion(target)
+        pairs = [(motion.name, motion)]
+    out: dict[str, Motion] = {}
+    for name, motion in pairs:
+        key, i = name, 2
+        while key in out:  # two manifest entries may share a file name
+            key, i = f"{name}-{i}", i + 1
+        out[key] = motion
+    return out
+
+
+def frame_count(seconds: float, fps: float) -> int:
+    return max(1, int(round(seconds * fps)))
+
+
+def motion_playback(name: str, motion: Motion, fps: float, seconds: float | None) -> Playback:
+    """The clip played kinematically from its start (looping clips wrap with their offset)."""
+    from motionprior.sim.kinematics import motion_qpos
+
+    n = frame_count(motion.duration if seconds is None else seconds, fps)
+    s = interpolate(motion, np.arange(n) / fps)
+    return Playback(name, fps, motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])[:, None])
+
+
+@dataclass
+class PolicySource:
+    """A checkpoint loaded once; `playback` rolls it out on any clip of its library."""
+
+    target: Path
+
+    def __post_init__(self) -> None:
+        from motionprior.rl.training import build_library, load_policy
+
+        self.cfg, self._state, self.checkpoint = load_policy(self.target)
+        self.library = build_library(self.cfg.motion)
+        self.clip_names = [m.name for m in self.library.motions]
+
+    def playback(self, clip: int, fps: float, seconds: float, worlds: int = 1,
+                 random_start: bool = False, seed: int = 0) -> Playback:
+        import torch
+
+        from motionprior.env.imitation import EnvConfig, ImitationEnv
+        from motionprior.eval.pose_error import pose_error_per_frame
+        from motionprior.rl.ppo import PPO
+        from motionprior.sim.kinematics import motion_qpos
+
+        lib = self.library
+        # one-hot clip weights: every world tracks the chosen clip
+        library = MotionLibrary(lib.motions, np.eye(lib.num_clips)[clip])
+        cfg = self.cfg
+        fields = {k: getattr(cfg.env, k) for k in cfg.env.__dataclass_fields__}
+        env_cfg = replace(EnvConfig(**fields), num_envs=worlds, rsi_prob=1.0,
+                          start_at_zero=not random_start, episode_s=seconds + 1.0,
+                          tracking=cfg.reward == "tracking")
+        env = ImitationEnv(env_cfg, library, seed=seed)
+        ppo = PPO(cfg.ppo, env.num_obs, env.num_actions, 1, 1)
+        ppo.load_state_dict(self._state["trainer"]["ppo"])
+        act = ppo.policy.act_inference
+
+        n = frame_count(seconds, fps)
+        # video frame k shows the latest policy step at or before k / fps
+        step_of = np.floor(np.arange(n) / fps / env.dt + 1e-9).astype(np.int64)
+        steps = int(step_of[-1])
+        qpos, ghost, err, resets = [], [], [], []
+        ended = np.zeros(worlds, dtype=np.int64)
+
+        def record() -> None:
+            sim = env.backend.state()
+            ref = library.state(env.ref_clip, env.reference_time())
+            qpos.append(sim.qpos.copy())
+            ghost.append(motion_qpos(ref["root_pos"], ref["root_quat"], ref["joint_pos"]))
+            # worlds as frames: pose_error_per_frame gives one error per world
+            err.append(pose_error_per_frame(sim.xpos, ref["body_pos"]))
+            resets.append(ended.copy())
+
+        with torch.no_grad():
+            obs = env.reset()
+            record()
+            for _ in range(steps):
+                obs, _, term, trunc, _ = env.step(act(obs))
+                ended += (term | trunc).cpu().numpy()
+                record()
+        name = f"{self.checkpoint.parent.name}/{self.checkpoint.name}: {self.clip_names[clip]}"
+        return Playback(name, fps, np.stack(qpos)[step_of], np.stack(ghost)[step_of],
+                        np.stack(err)[step_of], np.stack(resets)[step_of])
+
+
+def place_ghost(qpos: np.ndarray, ghost: np.ndarray, anchor: str,
+                offset: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """Ghost qpos for display: at the reference's own place ("reference") or moved onto the
+    character's ground position ("character", so a policy that walks off elsewhere still has
+    its reference pose beside it), then shifted by `offset` (x, y) metres."""
+    if anchor not in ("character", "reference"):
+        raise ValueError(f"ghost anchor must be 'character' or 'reference', got {anchor!r}")
+    out = ghost.copy()
+    if anchor == "character":
+        out[..., :2] = qpos[..., :2]
+    out[..., :2] += np.asarray(offset, dtype=out.dtype)
+    return out

@@ -1,0 +1,306 @@
+"""ImitationEnv: shapes, resets, terminations, time-outs, bad states, task and tracking
+rewards, a long random rollout, exact checkpoint round trip, action mapping; the bench CLI."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from motionprior.characters import humanoid28 as H
+from motionprior.env import features as F
+from motionprior.env.imitation import (
+    STATE_DIM,
+    EnvConfig,
+    ImitationEnv,
+    reference_state,
+)
+from motionprior.env.rewards import tracking_reward
+from motionprior.env.tasks import HeadingTask, TaskConfig, heading_reward
+from motionprior.motion import quat as Q
+from motionprior.motion.io import load_motion
+from motionprior.motion.library import MotionLibrary
+from motionprior.sim.kinematics import motion_qpos, motion_qvel, with_kinematics
+
+HEADING = TaskConfig(name="heading")
+
+
+@pytest.fixture(scope="module")
+def library() -> MotionLibrary:
+    return MotionLibrary([with_kinematics(load_motion("walk"))])
+
+
+def make_env(library: MotionLibrary, n: int = 4, seed: int = 0, **kw) -> ImitationEnv:
+    return ImitationEnv(EnvConfig(num_envs=n, nthread=1, **kw), library, seed=seed)
+
+
+def hold_actions(env: ImitationEnv) -> torch.Tensor:
+    """Actions whose PD targets are the default pose (zero hinge angles)."""
+    zero, one = env.targets(torch.zeros(1, 28))[0], env.targets(torch.ones(1, 28))[0]
+    a = torch.as_tensor(-zero / (one - zero), dtype=torch.float32)
+    return a.expand(env.num_envs, -1).clone()
+
+
+def lying_qpos(env: ImitationEnv) -> np.ndarray:
+    """Face down on the floor: pitched 90 degrees about y, root 0.1 m up."""
+    q = env.model.qpos0.copy()
+    q[2] = 0.1
+    q[3:7] = [math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0]
+    return q
+
+
+def put(env: ImitationEnv, ids: list[int], qpos: np.ndarray) -> None:
+    env.backend.set_state(np.array(ids), np.tile(qpos, (len(ids), 1)),
+                          np.zeros((len(ids), env.model.nv)))
+
+
+def test_reset_and_step_shapes_and_dtypes(library):
+    env = make_env(library, n=5, history=3, tracking=True, task=HEADING)
+    assert env.num_obs == 81 + 3 + 2 and env.num_actions == 28
+    obs = env.reset()
+    assert obs.shape == (5, env.num_obs) and obs.dtype == torch.float32
+    obs, rew, term, trunc, info = env.step(torch.zeros(5, 28))
+    assert obs.shape == (5, env.num_obs) and obs.dtype == torch.float32
+    assert rew.shape == (5,) and rew.dtype == torch.float32
+    assert term.dtype == trunc.dtype == torch.bool and term.shape == trunc.shape == (5,)
+    assert info["window"].shape == (5, 3, STATE_DIM) and info["window"].dtype == torch.float32
+    assert info["final_obs"].shape == obs.shape
+    assert info["valid"].dtype == torch.bool and info["valid"].shape == (5,)
+    assert info["tracking_reward"].shape == (5,)
+    assert info["body_pos"].shape == (5, 15, 3)
+    assert isinstance(info["bad_states"], int)
+
+
+def test_reset_touches_only_done_worlds(library):
+    env = make_env(library, n=6, rsi_prob=0.5)
+    env.reset()
+    env.step(hold_actions(env))
+    put(env, [2], lying_qpos(env))
+    stepped = {}
+    step = env.backend.step
+
+    def spy(targets):
+        step(targets)
+        s = env.backend.state()
+        stepped.update(qpos=s.qpos.copy(), qvel=s.qvel.copy())
+
+    env.backend.step = spy
+    _, _, term, trunc, _ = env.step(hold_actions(env))
+    done = (term | trunc).numpy()
+    assert done[2] and not done.all()
+    s = env.backend.state()
+    np.testing.assert_array_equal(s.qpos[~done], stepped["qpos"][~done])
+    np.testing.assert_array_equal(s.qvel[~done], stepped["qvel"][~done])
+    assert s.qpos[2, 2] > 0.5  # world 2 was reset, standing again
+    assert env.steps[2] == 0 and torch.all(env.steps[torch.as_tensor(~done)] == 2)
+
+
+def test_reference_and_default_resets(library):
+    env = make_env(library, n=16, rsi_prob=1.0)
+    env.reset()
+    s = library.state(env.ref_clip, env.ref_time0)
+    qpos, qvel = env.backend.state().qpos, env.backend.state().qvel
+    np.testing.assert_allclose(qpos, motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"]),
+                               atol=1e-12)
+    np.testing.assert_allclose(qvel, motion_qvel(s["root_quat"], s["root_lin_vel"],
+                                                 s["root_ang_vel"], s["joint_vel"]), atol=1e-12)
+    env = make_env(library, n=16, rsi_prob=0.0)
+    env.reset()
+    s = library.state(env.ref_clip, env.ref_time0)
+    qpos, qvel = env.backend.state().qpos, env.backend.state().qvel
+    np.testing.assert_array_equal(qpos[:, 7:], 0.0)
+    np.testing.assert_array_equal(qpos[:, 2], H.DEFAULT_ROOT_HEIGHT)
+    np.testing.assert_allclose(qpos[:, :2], s["root_pos"][:, :2])
+    # upright, facing the reference's heading
+    np.testing.assert_allclose(Q.heading_angle(qpos[:, 3:7]), Q.heading_angle(s["root_quat"]),
+                               atol=1e-9)
+    np.testing.assert_allclose(Q.quat_rotate(qpos[:, 3:7], np.array([0, 0, 1.0])),
+                               np.tile([0, 0, 1.0], (16, 1)), atol=1e-12)
+    np.testing.assert_array_equal(qvel, 0.0)
+
+
+def test_termination_on_non_foot_ground_contact(library):
+    for early, expect in ((True, True), (False, False)):
+        env = make_env(library, n=2, rsi_prob=0.0, termination_height=-1.0,
+                       early_termination=early)
+        env.reset()
+        put(env, [0], lying_qpos(env))
+        _, _, term, trunc, _ = env.step(hold_actions(env))
+        assert term.tolist() == [expect, False] and not trunc.any()
+
+
+def test_termination_below_height(library):
+    env = make_env(library, n=2, rsi_prob=0.0, early_termination=False)
+    env.reset()
+    put(env, [0], lying_qpos(env))
+    _, _, term, _, _ = env.step(hold_actions(env))
+    assert term.tolist() == [True, False]
+
+
+def test_time_outs_are_truncated_not_terminated(library):
+    env = make_env(library, n=3, rsi_prob=0.0, episode_s=0.2)  # 6 policy steps
+    env.reset()
+    for i in range(1, 7):
+        _, _, term, trunc, _ = env.step(hold_actions(env))
+        assert not term.any()
+        assert trunc.tolist() == [i == 6] * 3
+    assert torch.all(env.steps == 0)
+
+
+def test_bad_states_are_reset_counted_and_masked(library, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to MUJOCO_LOG.TXT here
+    env = make_env(library, n=4, rsi_prob=0.0, task=HEADING)
+    env.reset()
+    env.step(hold_actions(env))
+    rows = env.backend.get_rows()
+    rows["qpos"][1, 2] = np.nan  # MuJoCo resets this world itself, with a warning
+    rows["qvel"][2, 6:] = 1e6  # blows up in the step (MuJoCo's bad-qacc reset)
+    rows["qvel"][3, 0] = 5e3  # finite, accepted by MuJoCo, above max_qvel
+    env.backend.set_rows(rows)
+    obs, rew, term, _, info = env.step(hold_actions(env))
+    assert info["valid"].tolist() == [True, False, False, False]
+    assert term[1:].all() and info["bad_states"] == 3 and env.bad_state_count == 3
+    assert torch.all(rew[1:] == 0) and rew[0] > 0
+    for x in (obs, rew, info["final_obs"], info["window"]):
+        assert torch.isfinite(x).all()
+    assert torch.all(env.steps[1:] == 0) and env.steps[0] == 2
+    assert np.isfinite(env.backend.state().qpos).all()
+    assert np.abs(env.backend.state().qvel).max() < 100
+    _, _, _, _, info = env.step(hold_actions(env))  # nothing is counted twice
+    assert info["bad_states"] == 0 and env.bad_state_count == 3 and info["valid"].all()
+
+
+def test_heading_reward_on_hand_values():
+    d = torch.tensor([[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0]])
+    v = torch.tensor([[0.5, 0.0, 0.0], [2.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 1.2, 0.0],
+                      [-1.0, 0.0, 5.0]])
+    r = heading_reward(d, torch.ones(5), v)
+    expect = [math.exp(-0.25 * 0.25), 1.0, math.exp(-0.25), 1.0, math.exp(-0.25 * 4)]
+    assert torch.allclose(r, torch.tensor(expect))
+
+
+def test_heading_observation_is_in_the_heading_frame():
+    task = HeadingTask(TaskConfig(name="heading"), 2, torch.device("cpu"))
+    task.angle[:] = torch.tensor([math.pi / 2, 0.0])
+    task.speed[:] = torch.tensor([1.1, 0.9])
+    yaw = torch.tensor([math.pi / 4, math.pi])  # character headings
+    q = torch.stack([torch.cos(yaw / 2), 0 * yaw, 0 * yaw, torch.sin(yaw / 2)], -1)
+    obs = task.observation(q)
+    c = math.cos(math.pi / 4)
+    assert torch.allclose(obs, torch.tensor([[c, c, 1.1], [-1.0, 0.0, 0.9]]), atol=1e-6)
+    assert torch.allclose(task.direction, torch.tensor([[0.0, 1.0], [1.0, 0.0]]), atol=1e-7)
+
+
+def test_env_observation_carries_the_task_observation(library):
+    env = make_env(library, n=4, task=HEADING)
+    obs = env.reset()
+    state = env.sim_state()
+    assert torch.equal(obs[:, :81], F.amp_features(state))
+    assert torch.equal(obs[:, 81:], env.task.observation(state.root_quat))
+
+
+def test_tracking_reward_is_one_on_the_reference(library):
+    env = make_env(library, n=32)
+    times = np.linspace(0.0, 2.0 * library.durations[0], 32)
+    s = reference_state(library, np.zeros(32, dtype=np.int64), times)
+    env.backend.set_state(np.arange(32), motion_qpos(s["root_pos"], s["root_quat"],
+                                                     s["joint_pos"]),
+                          motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
+                                      s["joint_vel"]))
+    sim, ref = env.sim_state(), F.KinState.from_motion_state(s)
+    assert torch.allclose(tracking_reward(sim, ref), torch.ones(32), atol=1e-5)
+    for field, delta in (("joint_pos", 0.1), ("joint_vel", 1.0), ("root_pos", 0.05),
+                         ("key_pos", 0.05)):
+        off = copy.copy(sim)
+        setattr(off, field, getattr(sim, field) + delta)
+        r = tracking_reward(off, ref)
+        assert torch.all(r < 0.999) and torch.all(r > 0), field
+
+
+def test_random_policy_10k_steps_stays_finite(library):
+    env = make_env(library, n=64, seed=1, task=HEADING, history=3)
+    obs = env.reset()
+    g = torch.Generator().manual_seed(0)
+    done_total = 0
+    for _ in range(160):
+        a = 1.5 * (2 * torch.rand(64, 28, generator=g) - 1)  # beyond [-1, 1]: clipped
+        obs, rew, term, trunc, info = env.step(a)
+        for x in (obs, rew, info["final_obs"], info["window"]):
+            assert torch.isfinite(x).all()
+        assert torch.all((rew >= 0) & (rew <= 1))
+        done_total += int((term | trunc).sum())
+    assert done_total > 64  # random actions fall: many resets happened
+    assert np.isfinite(env.backend.state().qpos).all()
+
+
+def _rollout(env: ImitationEnv, actions: list[torch.Tensor]) -> list[tuple]:
+    out = []
+    for a in actions:
+        obs, rew, term, trunc, info = env.step(a)
+        out.append((obs, rew, term, trunc, info["window"], info["final_obs"]))
+    return out
+
+
+def test_state_dict_round_trip_is_bit_identical(library):
+    cfg = dict(n=8, rsi_prob=0.5, task=HEADING, history=3, episode_s=0.2)
+    env = make_env(library, seed=5, **cfg)
+    env.reset()
+    g = torch.Generator().manual_seed(1)
+    for _ in range(4):
+        env.step(2 * torch.rand(8, 28, generator=g) - 1)
+    state = copy.deepcopy(env.state_dict())
+    actions = [2 * torch.rand(8, 28, generator=g) - 1 for _ in range(10)]  # 0.2 s episodes:
+    first = _rollout(env, actions)  # time-outs and resets happen in these steps
+    assert any(bool(r[3].any()) for r in first)
+    other = make_env(library, seed=99, **cfg)
+    other.reset()
+    other.load_state_dict(state)
+    for a, b in zip(first, _rollout(other, actions), strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert torch.equal(x, y)
+    assert other.bad_state_count == env.bad_state_count
+
+
+def test_actions_map_to_pd_targets(library):
+    env = make_env(library, n=3, action_scale=0.5)
+    offset, scale = H.pd_offset_scale()
+    a = torch.tensor([[0.0] * 28, [0.3] * 28, [-2.0] * 28])
+    np.testing.assert_allclose(env.targets(a), offset + np.clip(a.numpy(), -1, 1) * 0.5 * scale)
+    np.testing.assert_array_equal(env.targets(torch.full((1, 28), 7.0)),
+                                  env.targets(torch.ones(1, 28)))
+    env.reset()
+    _, _, term, trunc, _ = env.step(a)
+    ctrl = env.backend.get_rows()["ctrl"]
+    kept = ~(term | trunc).numpy()
+    np.testing.assert_allclose(ctrl[kept], env.targets(a)[kept])
+
+
+def test_bench_env_prints_the_table(capsys):
+    from motionprior.cli.main import main
+
+    assert main(["bench", "env", "--sizes", "8", "--steps", "3", "--rounds", "1",
+                 "--nthread", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "physics-only" in out and "ratio" in out
+    n, phys, full, ratio, verdict = next(
+        line.split() for line in out.splitlines() if line.split()[:1] == ["8"])
+    p, f = float(phys.replace(",", "")), float(full.replace(",", ""))
+    assert p > 0 and f > 0 and float(ratio) == pytest.approx(f / p, abs=0.01)
+    assert verdict in ("ok", "below")
+    if abs(f / p - 0.8) > 0.01:  # the printed ratio is rounded
+        assert verdict == ("ok" if f / p >= 0.8 else "below")
+
+
+def test_bench_train_reports_both_rates(capsys):
+    from motionprior.cli.main import main
+
+    assert main(["bench", "train", "--num-envs", "8", "--num-steps", "4", "--iterations", "1",
+                 "--nthread", "1", "--torch-threads", "1"]) == 0
+    out = capsys.readouterr().out
+    rates = {line.split()[0]: float(line.split()[-2].replace(",", ""))
+             for line in out.splitlines() if line.strip().endswith("samples/s")}
+    assert set(rates) == {"training", "physics"} and all(v > 0 for v in rates.values())
+    assert "ratio" in out and "time shares" in out

@@ -1,0 +1,172 @@
+"""Training loop: exact resume, AMP learning on a toy problem, CLI smoke runs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+
+from motionprior.amp.discriminator import DiscriminatorConfig
+from motionprior.amp.prior import AdversarialPrior, StyleTerm
+from motionprior.cli.train_cmd import preset_config
+from motionprior.env.imitation import EnvConfig
+from motionprior.rl.ppo import PPO, PPOConfig
+from motionprior.rl.trainer import Trainer, TrainConfig, load_checkpoint, save_checkpoint
+from motionprior.rl.training import build_library
+
+CLI = [sys.executable, "-m", "motionprior.cli.main"]
+
+
+@pytest.fixture(scope="module")
+def walk_library():
+    return build_library("walk")
+
+
+def _small(cfg: TrainConfig) -> TrainConfig:
+    return replace(cfg, num_steps=8, env=replace(cfg.env, num_envs=8, nthread=1),
+                   disc=replace(cfg.disc, batch_size=32, replay_size=256),
+                   ppo=replace(cfg.ppo, actor_hidden=(32,), critic_hidden=(32,)))
+
+
+def _params(trainer: Trainer) -> list[torch.Tensor]:
+    out = [p.detach().clone() for p in trainer.ppo.policy.parameters()]
+    if trainer.prior is not None:
+        for term in trainer.prior.terms:
+            out += [p.detach().clone() for p in term.disc.parameters()]
+    return out
+
+
+@pytest.mark.parametrize("preset", ["walk", "walk-heading-adaptive-hierarchical", "walk-tracking"])
+def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> None:
+    cfg = _small(preset_config(preset))
+    straight = Trainer(cfg, walk_library)
+    for _ in range(4):
+        straight.iterate()
+
+    first = Trainer(cfg, walk_library)
+    for _ in range(2):
+        first.iterate()
+    save_checkpoint(tmp_path / "last.pt", {"trainer": first.state_dict()})
+    resumed = Trainer(cfg, walk_library)
+    resumed.load_state_dict(load_checkpoint(tmp_path / "last.pt")["trainer"])
+    for _ in range(2):
+        resumed.iterate()
+
+    assert resumed.samples == straight.samples
+    for a, b in zip(_params(straight), _params(resumed), strict=True):
+        assert torch.equal(a, b)
+    assert straight.weighting.state_dict() == resumed.weighting.state_dict()
+
+
+def test_toy_amp_learns_demo_velocity() -> None:
+    """PPO driven only by a discriminator learns the demo transitions x' = x + (0.5, 0).
+
+    A point moves by its action; the demo moves right at 0.5 per step. A random (zero-mean)
+    policy scores a mean step far from the demo's; after a few seconds of AMP it matches."""
+    g = torch.Generator().manual_seed(0)
+    torch.manual_seed(0)
+    n, steps = 64, 8
+    ppo = PPO(PPOConfig(init_std=0.3, learning_rate=1e-3, actor_hidden=(32,),
+                        critic_hidden=(32,), bound_loss_coef=0.0), 2, 2, n, steps,
+              generator=torch.Generator().manual_seed(1))
+    term = StyleTerm.build("amp", 4, 1.0, DiscriminatorConfig(hidden=(32,), batch_size=256,
+                                                                lr=1e-3, loss="bce",
+                                                                replay_size=2048))
+    prior = AdversarialPrior([term])
+    demo_step = torch.tensor([0.5, 0.0])
+
+    def data(k: int) -> list[torch.Tensor]:
+        x = torch.randn(k, 2, generator=g)
+        return [torch.cat([x, x + demo_step], -1)]
+
+    def mean_step() -> torch.Tensor:
+        return ppo.act_inference(torch.randn(512, 2, generator=g)).mean(0)
+
+    before = mean_step()
+    for _ in range(100):
+        obs = torch.randn(n, 2, generator=g)
+        trans = []
+        for _ in range(steps):
+            a = ppo.act(obs)
+            nxt = obs + a
+            trans.append(torch.cat([obs, nxt], -1))
+            r, _ = prior.reward([trans[-1]])
+            ppo.process_env_step(r, torch.ones(n, dtype=torch.bool),
+                                 torch.zeros(n, dtype=torch.bool), None)
+            obs = torch.randn(n, 2, generator=g)
+        ppo.compute_returns(obs)
+        ppo.update()
+        prior.observe_policy([torch.cat(trans)])
+        prior.update(data, 4, g)
+    after = mean_step()
+    assert torch.linalg.norm(before - demo_step) > 0.4
+    assert torch.linalg.norm(after - demo_step) < 0.15
+
+
+def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+def test_cli_train_resume_eval(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    small = ["--env.num-envs", "32", "--num-steps", "16", "--eval-every", "4",
+             "--eval-episodes", "2", "--eval-seconds", "1", "--no-progress",
+             "--disc.batch-size", "64", "--env.nthread", "1"]
+    p = _run(["train", "--preset", "walk", "--out", str(run), "--max-samples", "2048"] + small,
+             tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (run / "config.yaml").exists() and (run / "last.pt").exists()
+    lines = (run / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 4
+    first = json.loads(lines[-1])
+    for key in ("episode_length", "reward/style", "disc/amp/d_data", "disc/amp/d_policy",
+                "disc/amp/grad_penalty", "ppo/value_loss", "sps/total", "sps/physics",
+                "eval/dtw_pose_error_m"):
+        assert key in first
+    state = torch.load(run / "last.pt", weights_only=True)
+    assert state["trainer"]["samples"] == 2048
+
+    cfg_text = (run / "config.yaml").read_text().replace("max_samples: 2048",
+                                                         "max_samples: 4096")
+    (run / "config.yaml").write_text(cfg_text)
+    p = _run(["train", "--resume", str(run), "--no-progress"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert torch.load(run / "last.pt", weights_only=True)["trainer"]["samples"] == 4096
+
+    p = _run(["eval", str(run), "--episodes", "2", "--seconds", "1"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "dtw_pose_error_m" in p.stdout
+    result = json.loads(next(run.glob("*_eval.json")).read_text())
+    assert result["episodes"] == 2 and 0.0 <= result["fall_rate"] <= 1.0
+
+
+def test_adaptive_without_task_is_refused(tmp_path: Path) -> None:
+    p = _run(["train", "--preset", "walk", "--weighting.rule", "adaptive", "--out",
+              str(tmp_path / "x")], tmp_path)
+    assert p.returncode == 2
+    assert "needs a task reward" in p.stderr
+    assert "Traceback" not in p.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_unknown_preset_and_bad_motion(tmp_path: Path) -> None:
+    p = _run(["train", "--preset", "fly"], tmp_path)
+    assert p.returncode == 2 and "unknown preset" in p.stderr
+    p = _run(["train", "--motion", str(tmp_path / "nope.txt"), "--out", str(tmp_path / "y")],
+             tmp_path)
+    assert p.returncode == 2 and "nope.txt" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "y").exists()
+
+
+def test_presets_cover_variants() -> None:
+    assert preset_config("walk").env.task.name == "none"
+    assert preset_config("walk-heading").weighting.w_task == 0.5
+    h = preset_config("walk-heading-adaptive-hierarchical")
+    assert h.variant == "hierarchical" and h.weighting.rule == "adaptive"
+    assert preset_config("walk-tracking").reward == "tracking"
+    assert isinstance(preset_config("walk").env, EnvConfig)
