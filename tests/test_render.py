@@ -37,7 +37,7 @@ def tiny_run(tmp_path_factory) -> Path:
 def _read(path: Path) -> np.ndarray:
     import imageio.v3 as iio
 
-    return iio.imread(path, plugin="pyav" if False else None)
+    return iio.imread(path)
 
 
 @needs_gl
@@ -109,7 +109,7 @@ def test_motion_playback_and_ghost_placement():
     q = np.zeros((2, 1, 35))
     g = np.ones((2, 1, 35))
     placed = place_ghost(q, g, "character", (0.5, -1.0))
-    np.testing.assert_allclose(placed[..., :2], [0.5, -1.0])
+    np.testing.assert_allclose(placed[..., :2], np.broadcast_to([0.5, -1.0], (2, 1, 2)))
     np.testing.assert_allclose(placed[..., 2:], 1.0)
     np.testing.assert_allclose(place_ghost(q, g, "reference")[..., :2], 1.0)
     with pytest.raises(ValueError):

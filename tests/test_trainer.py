@@ -16,7 +16,7 @@ from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.cli.train_cmd import preset_config
 from motionprior.env.imitation import EnvConfig
 from motionprior.rl.ppo import PPO, PPOConfig
-from motionprior.rl.trainer import Trainer, TrainConfig, load_checkpoint, save_checkpoint
+from motionprior.rl.trainer import TrainConfig, Trainer, load_checkpoint, save_checkpoint
 from motionprior.rl.training import build_library
 
 CLI = [sys.executable, "-m", "motionprior.cli.main"]

@@ -45,6 +45,8 @@ class RenderArgs:
     """Ghost's ground-plane (x, y) offset in metres from its anchor; (0, 0) overlays it."""
     text: bool = True
     """Overlay time, the pose error of each frame (policies) and falls."""
+    shadows: bool = True
+    """Cast shadows (about 3x the frame time on the CPU rasteriser)."""
     camera: CameraConfig = field(default_factory=CameraConfig)
     """Tracking camera."""
     gl: Literal["auto", "egl", "osmesa"] = "auto"
@@ -101,7 +103,8 @@ def render(args: RenderArgs) -> dict:
     with Progress(disable=not args.progress) as bar:
         task = bar.add_task("render", total=pb.num_frames)
         n = write_video(args.out, frames(pb, args.width, args.height, args.camera, args.ghost,
-                                         args.ghost_anchor, args.ghost_offset, args.text),
+                                         args.ghost_anchor, args.ghost_offset, args.text,
+                                         args.shadows),
                         args.fps, lambda i: bar.update(task, completed=i))
     out = {"video": str(args.out), "frames": n, "size": f"{args.width}x{args.height}",
            "fps": args.fps, "gl": backend, "source": pb.name,

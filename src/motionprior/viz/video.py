@@ -41,7 +41,7 @@ def grid_shape(worlds: int) -> tuple[int, int]:
 class FrameRenderer:
     """Renders one tile: the character at qpos, optionally a ghost at a second qpos."""
 
-    def __init__(self, width: int, height: int, camera: CameraConfig,
+    def __init__(self, width: int, height: int, camera: CameraConfig, shadows: bool = True,
                  ghost_rgba: tuple[float, float, float, float] = GHOST_RGBA):
         import mujoco
 
@@ -53,6 +53,8 @@ class FrameRenderer:
         vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)
         self.data, self.ghost = mujoco.MjData(self.model), mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
+        # shadow maps triple the frame time on the CPU rasteriser
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = shadows
         self.option, self.perturb = mujoco.MjvOption(), mujoco.MjvPerturb()
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -121,7 +123,7 @@ def _lines(pb: Playback, frame: int, world: int) -> list[str]:
 
 def frames(pb: Playback, width: int, height: int, camera: CameraConfig, ghost: bool = True,
            ghost_anchor: str = "character", ghost_offset: tuple[float, float] = (0.0, 0.0),
-           text: bool = True) -> Iterator[np.ndarray]:
+           text: bool = True, shadows: bool = True) -> Iterator[np.ndarray]:
     """(height, width, 3) uint8 frames: the worlds tiled in a grid, each with its overlay."""
     rows, cols = grid_shape(pb.num_worlds)
     tw, th = width // cols, height // rows
@@ -131,7 +133,7 @@ def frames(pb: Playback, width: int, height: int, camera: CameraConfig, ghost: b
     ghosts = None
     if show_ghost:
         ghosts = place_ghost(pb.qpos, pb.ghost_qpos, ghost_anchor, ghost_offset)
-    r = FrameRenderer(tw, th, camera)
+    r = FrameRenderer(tw, th, camera, shadows)
     try:
         for f in range(pb.num_frames):
             out = np.empty((height, width, 3), dtype=np.uint8)
