@@ -13,10 +13,11 @@ from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
 
 
-def rollout_bodies(env: ImitationEnv, act, seconds: float) -> tuple[list[np.ndarray], np.ndarray,
-                                                                      np.ndarray]:
+def rollout_bodies(env: ImitationEnv, act, seconds: float
+                   ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float]:
     """Run every world once (its first episode, capped); returns per-world body positions
-    (T_i, 15, 3), whether each fell, and each world's reference (clip, start time)."""
+    (T_i, 15, 3), whether each fell, each world's reference (clip, start time), and the mean
+    task reward over the episodes' steps."""
     n = env.num_envs
     cap = int(round(seconds / env.dt))
     obs = env.reset()
@@ -25,9 +26,12 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float) -> tuple[list[np.ndar
     length = np.full(n, cap)
     fell = np.zeros(n, dtype=bool)
     alive = np.ones(n, dtype=bool)
+    reward_sum, reward_count = 0.0, 0
     with torch.no_grad():
         for t in range(cap):
-            obs, _, term, trunc, info = env.step(act(obs))
+            obs, task_r, term, trunc, info = env.step(act(obs))
+            reward_sum += float(task_r.cpu().numpy()[alive].sum())
+            reward_count += int(alive.sum())
             frames[t] = info["body_pos"]
             ended = (term | trunc).cpu().numpy() & alive
             fell |= term.cpu().numpy() & alive
@@ -35,7 +39,8 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float) -> tuple[list[np.ndar
             alive &= ~ended
             if not alive.any():
                 break
-    return [frames[:length[i], i] for i in range(n)], fell, np.stack([clip0, time0], 1)
+    bodies = [frames[:length[i], i] for i in range(n)]
+    return bodies, fell, np.stack([clip0, time0], 1), reward_sum / max(reward_count, 1)
 
 
 def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarray:
@@ -58,7 +63,7 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
     cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=True,
                   episode_s=seconds)
     env = ImitationEnv(cfg, library, seed=seed)
-    bodies, fell, starts = rollout_bodies(env, act, seconds)
+    bodies, fell, starts, task_reward = rollout_bodies(env, act, seconds)
     out: dict = {"episodes": episodes, "seconds_cap": seconds,
                  "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
                  "fall_rate": float(fell.mean())}
@@ -80,5 +85,5 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
             vals = [segment_dtw(b, ref.body_pos) for b in bodies if len(b) >= 2]
         out[f"dtw_pose_error_m/{name}"] = float(np.mean(vals)) if vals else float("nan")
     if env.task.has_reward:
-        out["task"] = env.cfg.task.name
+        out["task_reward"] = task_reward
     return out

@@ -119,11 +119,14 @@ def load_policy(path: Path):
 
 
 def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
-                        references: tuple[str, ...], out: Path | None) -> tuple[dict, Path]:
+                        references: tuple[str, ...], out: Path | None,
+                        motion_override: str | None = None) -> tuple[dict, Path]:
+    """Evaluate a checkpoint; `motion_override` evaluates against another clip than the one
+    trained on (custom-dataset runs are measured against the reference walk)."""
     from motionprior.rl.ppo import PPO
 
     cfg, state, ckpt = load_policy(target)
-    library = build_library(cfg.motion)
+    library = build_library(motion_override or cfg.motion)
     trainer_state = state["trainer"]
     env_cfg = EnvConfig(**{**{k: getattr(cfg.env, k) for k in cfg.env.__dataclass_fields__},
                            "tracking": cfg.reward == "tracking"})

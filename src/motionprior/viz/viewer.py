@@ -22,22 +22,29 @@ GHOST_OPACITY = 0.4
 
 def capsule_mesh(radius: float, half_length: float, n: int = 16) -> tuple[np.ndarray,
                                                                            np.ndarray]:
-    """(vertices, faces) of a capsule along z: a UV sphere split at its equator, the halves
-    moved apart by the cylinder length (viser has spheres, boxes, cylinders but no capsule)."""
-    rings = n // 2  # latitude rings per hemisphere
-    lat = np.concatenate([np.linspace(np.pi / 2, 0, rings + 1), np.linspace(0, -np.pi / 2,
-                                                                             rings + 1)])
-    shift = np.concatenate([np.full(rings + 1, half_length), np.full(rings + 1, -half_length)])
+    """(vertices, faces) of a closed capsule along z, faces counter-clockwise from outside:
+    a UV sphere split at its equator, the halves moved apart by the cylinder's length (viser
+    has spheres, boxes and cylinders but no capsule)."""
+    rings = n // 2  # latitude rings per hemisphere, poles excluded
+    lat = np.concatenate([np.linspace(np.pi / 2, 0, rings + 1)[1:],
+                          np.linspace(0, -np.pi / 2, rings + 1)[:-1]])
+    shift = np.repeat([half_length, -half_length], rings)
     lon = np.linspace(0, 2 * np.pi, n, endpoint=False)
     la, lo = np.meshgrid(lat, lon, indexing="ij")
-    verts = np.stack([radius * np.cos(la) * np.cos(lo), radius * np.cos(la) * np.sin(lo),
-                      radius * np.sin(la) + shift[:, None]], -1).reshape(-1, 3)
+    ring_verts = np.stack([radius * np.cos(la) * np.cos(lo), radius * np.cos(la) * np.sin(lo),
+                           radius * np.sin(la) + shift[:, None]], -1).reshape(-1, 3)
+    top, bottom = len(ring_verts), len(ring_verts) + 1
+    poles = [[0, 0, half_length + radius], [0, 0, -half_length - radius]]
     faces = []
-    for i in range(len(lat) - 1):
-        for j in range(n):
-            a, b = i * n + j, i * n + (j + 1) % n
-            c, d = a + n, b + n
-            faces += [(a, c, b), (b, c, d)]  # counter-clockwise seen from outside
+    for j in range(n):
+        k = (j + 1) % n
+        faces.append((top, j, k))
+        for i in range(len(lat) - 1):
+            a, b = i * n + j, i * n + k
+            faces += [(a, a + n, b), (b, a + n, b + n)]
+        last = (len(lat) - 1) * n
+        faces.append((last + j, bottom, last + k))
+    verts = np.concatenate([ring_verts, poles])
     return verts.astype(np.float32), np.array(faces, dtype=np.int32)
 
 

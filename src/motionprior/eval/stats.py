@@ -1,0 +1,48 @@
+"""Small-sample statistics for comparisons over seeds (no SciPy needed)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+# Two-sided 95% Student-t critical values by degrees of freedom.
+_T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306,
+         9: 2.262, 10: 2.228, 12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
+
+
+def t_critical(df: int) -> float:
+    if df in _T975:
+        return _T975[df]
+    keys = sorted(_T975)
+    for k in keys:
+        if k > df:
+            return _T975[k]
+    return 1.96
+
+
+def mean_ci95(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% t-interval (nan half-width for one value)."""
+    x = np.asarray([v for v in values if math.isfinite(v)], dtype=np.float64)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    if len(x) == 1:
+        return float(x[0]), float("nan")
+    return float(x.mean()), float(t_critical(len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+
+
+def permutation_p(a: list[float], b: list[float]) -> float:
+    """Exact two-sided permutation test of equal means (all relabellings of the pooled
+    values). With 2-3 seeds per arm the smallest reachable p is 1/3 to 1/10."""
+    a_arr, b_arr = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    pooled = np.concatenate([a_arr, b_arr])
+    observed = abs(a_arr.mean() - b_arr.mean())
+    n, count, total = len(a_arr), 0, 0
+    for idx in itertools.combinations(range(len(pooled)), n):
+        mask = np.zeros(len(pooled), dtype=bool)
+        mask[list(idx)] = True
+        diff = abs(pooled[mask].mean() - pooled[~mask].mean())
+        count += diff >= observed - 1e-12
+        total += 1
+    return count / total
