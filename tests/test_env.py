@@ -285,9 +285,10 @@ def test_bench_env_prints_the_table(capsys):
                  "--nthread", "1"]) == 0
     out = capsys.readouterr().out
     assert "physics-only" in out and "ratio" in out
-    n, phys, full, ratio, verdict = next(
+    n, phys, full, ratio, verdict, share = next(
         line.split() for line in out.splitlines() if line.split()[:1] == ["8"])
     p, f = float(phys.replace(",", "")), float(full.replace(",", ""))
+    assert 0 < float(share.rstrip("%")) <= 100
     assert p > 0 and f > 0 and float(ratio) == pytest.approx(f / p, abs=0.01)
     assert verdict in ("ok", "below")
     if abs(f / p - 0.8) > 0.01:  # the printed ratio is rounded
@@ -297,6 +298,7 @@ def test_bench_env_prints_the_table(capsys):
 def test_bench_train_reports_both_rates(capsys):
     from motionprior.cli.main import main
 
+    threads = torch.get_num_threads()
     assert main(["bench", "train", "--num-envs", "8", "--num-steps", "4", "--iterations", "1",
                  "--nthread", "1", "--torch-threads", "1"]) == 0
     out = capsys.readouterr().out
@@ -304,3 +306,4 @@ def test_bench_train_reports_both_rates(capsys):
              for line in out.splitlines() if line.strip().endswith("samples/s")}
     assert set(rates) == {"training", "physics"} and all(v > 0 for v in rates.values())
     assert "ratio" in out and "time shares" in out
+    assert torch.get_num_threads() == threads  # the bench leaves the process as it was

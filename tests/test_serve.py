@@ -67,8 +67,9 @@ def test_viewer_in_headless_chromium_shows_character_and_slider_moves_it(viewer)
         assert drawn.sum() > 500, "the character should cover part of the view"
         ys, xs = np.nonzero(drawn)
         viewer.set_visible(True)
-        assert np.array_equal(_scene(browser.settled_screenshot(differs_from=empty)),
-                              _scene(first))
+        back = _scene(browser.settled_screenshot(differs_from=empty))
+        # shown again at the same frame: the same picture up to shading noise
+        assert (np.abs(back - _scene(first)).max(-1) > 30).sum() < 0.05 * drawn.sum()
 
         viewer.frame.value = 18  # scrub through viser's Python API, as the GUI slider does
         moved = browser.settled_screenshot(differs_from=first)

@@ -36,6 +36,9 @@ class EnvBench:
     (alternating keeps both measurements under the same background load)."""
     nthread: int = 0
     """Simulation threads (0: all usable cores)."""
+    torch_threads: int = 1
+    """Torch intra-op threads for the env's small tensor ops (0: torch's default; with more
+    than 1 torch's thread pool contends with the simulator's threads for the cores)."""
     motion: str = "walk"
     """Clip the env resets from (built-in name, file or YAML manifest)."""
     task: Literal["none", "heading"] = "none"
@@ -73,8 +76,9 @@ class TrainBench:
 def _header(nthread: int) -> str:
     cores = _usable_cores()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"simulation threads {nthread or cores} of {cores} usable cores; load average "
-            f"{load:.2f} (other processes on these cores lower both columns)")
+    return (f"simulation threads {nthread or cores} of {cores} usable cores, torch threads "
+            f"{torch.get_num_threads()}; load average {load:.2f} (other processes on these "
+            f"cores lower both columns)")
 
 
 def _physics_only_sps(env: ImitationEnv, calls: int) -> float:
@@ -87,15 +91,28 @@ def _physics_only_sps(env: ImitationEnv, calls: int) -> float:
     return env.num_envs * calls / (time.perf_counter() - tic)
 
 
-def _env_sps(env: ImitationEnv, steps: int, generator: torch.Generator) -> float:
-    """Worlds x steps / s of env.step with uniform random actions (drawn before timing)."""
+def _env_sps(env: ImitationEnv, steps: int, generator: torch.Generator) -> tuple[float, float]:
+    """Worlds x steps / s of env.step with uniform random actions (drawn before timing), and
+    the share of that time spent inside the backend's step call."""
     env.reset()
     actions = [2 * torch.rand(env.num_envs, env.num_actions, generator=generator) - 1
                for _ in range(steps)]
-    tic = time.perf_counter()
-    for a in actions:
-        env.step(a)
-    return env.num_envs * steps / (time.perf_counter() - tic)
+    inner, inside = env.backend.step, [0.0]
+
+    def timed_step(targets):
+        t = time.perf_counter()
+        inner(targets)
+        inside[0] += time.perf_counter() - t
+
+    env.backend.step = timed_step
+    try:
+        tic = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        wall = time.perf_counter() - tic
+    finally:
+        del env.backend.step  # the class's method again
+    return env.num_envs * steps / wall, inside[0] / wall
 
 
 def _verdict(ratio: float, target: float) -> str:
@@ -109,7 +126,8 @@ def bench_env(args: EnvBench) -> int:
     print(_header(args.nthread))
     print(f"env step = actions, PD targets, physics, observations, features, resets; "
           f"{args.rounds} x {args.steps} steps per size, medians; target ratio {args.target}")
-    print(f"{'N':>6} {'physics-only/s':>15} {'env/s':>10} {'ratio':>6} {'target':>6}")
+    print(f"{'N':>6} {'physics-only/s':>15} {'env/s':>10} {'ratio':>6} {'target':>6} "
+          f"{'physics share of env step':>26}")
     g = torch.Generator().manual_seed(0)
     for n in args.sizes:
         cfg = EnvConfig(num_envs=n, nthread=args.nthread, tracking=args.tracking,
@@ -117,12 +135,15 @@ def bench_env(args: EnvBench) -> int:
         env = ImitationEnv(cfg, library, seed=0)
         env.reset()
         env.step(torch.zeros(n, env.num_actions))  # first-call costs stay out of the timing
-        phys, full = [], []
+        phys, full, share = [], [], []
         for _ in range(args.rounds):
             phys.append(_physics_only_sps(env, args.steps))
-            full.append(_env_sps(env, args.steps, g))
+            sps, inside = _env_sps(env, args.steps, g)
+            full.append(sps)
+            share.append(inside)
         p, f = statistics.median(phys), statistics.median(full)
-        print(f"{n:>6} {p:>15,.0f} {f:>10,.0f} {f / p:>6.2f} {_verdict(f / p, args.target):>6}")
+        print(f"{n:>6} {p:>15,.0f} {f:>10,.0f} {f / p:>6.2f} {_verdict(f / p, args.target):>6} "
+              f"{statistics.median(share):>26.0%}")
     return 0
 
 
@@ -161,9 +182,15 @@ def main(argv: list[str]) -> int:
     args = tyro.extras.subcommand_cli_from_dict(
         {"env": EnvBench, "train": TrainBench}, prog="motionprior bench", args=argv,
         description=inspect.cleandoc(main.__doc__ or ""))
-    if isinstance(args, EnvBench):
-        return bench_env(args)
-    if isinstance(args, TrainBench):
-        return bench_train(args)
+    threads = torch.get_num_threads()  # the benches set it; callers in-process keep theirs
+    try:
+        if isinstance(args, EnvBench):
+            if args.torch_threads:
+                torch.set_num_threads(args.torch_threads)
+            return bench_env(args)
+        if isinstance(args, TrainBench):
+            return bench_train(args)  # the Trainer applies --torch-threads
+    finally:
+        torch.set_num_threads(threads)
     print(f"motionprior bench: unknown benchmark {args!r}", file=sys.stderr)
     return 2

@@ -45,6 +45,11 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
         return view_cmd.main(argv)
 
+    def compare(argv: list[str]) -> int:
+        from motionprior.cli import compare_cmd
+
+        return compare_cmd.main(argv)
+
     def render(argv: list[str]) -> int:
         from motionprior.cli import render_cmd
 
@@ -66,6 +71,7 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
         "pose-error": ("pose error between two motions (time-aligned or DTW)", pose_error),
         "train": ("train a policy (PPO + AMP / tracking)", train),
         "eval": ("evaluate a trained policy", evaluate),
+        "compare": ("train and evaluate variants x seeds under one budget; report", compare),
         "bench": ("benchmarks: env, train", bench),
         "view": ("play a clip in MuJoCo's interactive viewer", view),
         "render": ("video (mp4/gif) of a clip or a policy with its reference ghost", render),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 
 import mujoco
@@ -44,12 +45,18 @@ def with_kinematics(motion: Motion, model: mujoco.MjModel | None = None) -> Moti
     return replace(motion, body_pos=pos, body_quat=quat)
 
 
+@functools.lru_cache(maxsize=4)
+def _scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
+    # an MjData costs ~1 ms to make, more than the FK of the few states of a typical reset
+    return mujoco.MjData(model)
+
+
 def body_positions(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     """(N, 15, 3) body positions of N configurations, for the few thousand interpolated poses
     of a discriminator batch: mj_kinematics on one MjData skips the collision and inertia work
     of a Batch's position stage (about 3x faster at that size)."""
     qpos = np.asarray(qpos, dtype=np.float64).reshape(-1, model.nq)
-    data = mujoco.MjData(model)
+    data = _scratch_data(model)
     out = np.empty((qpos.shape[0], model.nbody - 1, 3))
     for i, q in enumerate(qpos):
         data.qpos[:] = q

@@ -1,0 +1,66 @@
+"""`motionprior compare` on tiny budgets: runs, skips finished runs, resumes, reports."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from motionprior.cli.compare_cmd import parse_budget
+from motionprior.eval.stats import mean_ci95, permutation_p
+
+CLI = [sys.executable, "-m", "motionprior.cli.main", "compare"]
+
+
+def test_parse_budget() -> None:
+    assert parse_budget("30m") == (30.0, 10**12)
+    assert parse_budget("2h") == (120.0, 10**12)
+    assert parse_budget("5M") == (0.0, 5_000_000)
+    assert parse_budget("500k") == (0.0, 500_000)
+    assert parse_budget("2048") == (0.0, 2048)
+    with pytest.raises(ValueError):
+        parse_budget("soon")
+
+
+def test_stats_hand_values() -> None:
+    mean, half = mean_ci95([1.0, 2.0, 3.0])
+    assert mean == 2.0 and abs(half - 4.303 * 1.0 / 3**0.5) < 1e-9
+    assert permutation_p([1.0, 2.0], [10.0, 11.0]) == pytest.approx(2 / 6)
+    assert permutation_p([1.0, 1.0], [1.0, 1.0]) == 1.0
+
+
+def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
+    out = tmp_path / "cmp"
+    args = ["--variants", "amp,adaptive,hierarchical", "--task", "none", "--seeds", "2",
+            "--budget", "512", "--num-envs", "16", "--episodes", "2", "--seconds", "1",
+            "--out", str(out)]
+    p = subprocess.run(CLI + args, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "skipping adaptive: adaptive weighting needs a task reward" in p.stdout
+    results = json.loads((out / "results.json").read_text())
+    assert {(r["variant"], r["seed"]) for r in results["runs"]} == {
+        ("amp", 0), ("amp", 1), ("hierarchical", 0), ("hierarchical", 1)}
+    assert all(r["samples"] == 512 for r in results["runs"])
+    report = (out / "report.md").read_text()
+    assert "| amp | 2 |" in report and "| hierarchical | 2 |" in report
+    assert "within noise" in report
+    assert (out / "learning_curves.png").stat().st_size > 0
+
+    (out / "runs" / "amp-s1" / "eval.json").unlink()  # an interrupted run
+    p = subprocess.run(CLI + args, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "amp-s0: finished, skipped" in p.stdout
+    assert "amp-s1: resuming" in p.stdout
+
+
+def test_compare_bad_input(tmp_path: Path) -> None:
+    p = subprocess.run(CLI + ["--variants", "amp,magic", "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "magic" in p.stderr
+    p = subprocess.run(CLI + ["--budget", "soon", "--out", str(tmp_path / "y")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "budget" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
