@@ -12,7 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from motionprior.characters.humanoid28 import DEEPMIMIC_FRAME_JOINTS, NUM_DOF, dof_slices
+from motionprior.characters.humanoid28 import (
+    DEEPMIMIC_FRAME_JOINTS,
+    NUM_DOF,
+    dof_slices,
+    joint_ranges,
+)
 from motionprior.motion import quat as Q
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion, interpolate
@@ -37,6 +42,25 @@ def ball_to_hinges(q_local: np.ndarray) -> np.ndarray:
     # keep the clip's angles centred near zero after unwrapping
     shift = np.round(ang.mean(axis=0) / (2 * np.pi)) * 2 * np.pi
     return ang - shift
+
+
+def fold_into_limits(joint_pos: np.ndarray) -> np.ndarray:
+    """Shift each angle by a multiple of 2 pi toward its hinge's range (the same rotation).
+
+    Unwrapping Euler angles through gimbal lock can leave a hinge one turn away from its
+    range (e.g. 8.2 rad for a shoulder limited to [-0.7, 3.14]); health checks and clamping
+    must see the in-range representative."""
+    lims = joint_ranges()
+    lo, hi = lims[:, 0], lims[:, 1]
+    best = joint_pos.copy()
+    best_gap = np.maximum(lo - best, 0) + np.maximum(best - hi, 0)
+    for k in (-2, -1, 1, 2):
+        cand = joint_pos + 2 * np.pi * k
+        gap = np.maximum(lo - cand, 0) + np.maximum(cand - hi, 0)
+        better = gap < best_gap - 1e-9
+        best = np.where(better, cand, best)
+        best_gap = np.where(better, gap, best_gap)
+    return best
 
 
 def _read_json(path: Path) -> dict:
@@ -97,6 +121,7 @@ def load_deepmimic(path: str | Path, name: str | None = None) -> Motion:
             joint_pos[:, slices[joint]] = ball_to_hinges(yup_to_zup_quat(vals))
         else:  # revolute about DeepMimic's local z, which is the hinge axis (0,-1,0)
             joint_pos[:, slices[joint]] = vals
+    joint_pos = fold_into_limits(joint_pos)
     times = np.concatenate([[0.0], np.cumsum(durations)])
     dt = float(np.median(durations))
     motion = Motion(name=name or path.stem.removeprefix("humanoid3d_"), source=str(path),

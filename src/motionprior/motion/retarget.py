@@ -21,7 +21,7 @@ from motionprior.characters.humanoid28 import (
     dof_slices,
 )
 from motionprior.motion import quat as Q
-from motionprior.motion.deepmimic import ball_to_hinges
+from motionprior.motion.deepmimic import ball_to_hinges, fold_into_limits
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion
 from motionprior.motion.poselib import PoselibClip
@@ -72,4 +72,4 @@ def poselib_to_motion(clip: PoselibClip, source: str | Path | None = None) -> Mo
             joint_pos[:, slices[body.joint]] = angle[:, None]
     return Motion(name=clip.name, source=str(path), fps=float(clip.fps), loop=False,
                   root_pos=np.array(clip.root_translation, dtype=np.float64),
-                  root_quat=rot[:, 0].copy(), joint_pos=joint_pos)
+                  root_quat=rot[:, 0].copy(), joint_pos=fold_into_limits(joint_pos))

@@ -100,18 +100,20 @@ class Chromium:
         data = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
         return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
 
-    def settled_screenshot(self, timeout: float = 60.0, interval: float = 0.5,
+    def settled_screenshot(self, timeout: float = 60.0, interval: float = 0.5, repeats: int = 3,
                            differs_from: np.ndarray | None = None) -> np.ndarray:
-        """A screenshot once two in a row are equal and not one flat colour (the page has loaded
-        and drawn) and, if given, it differs from `differs_from` (an update has arrived)."""
+        """A screenshot once `repeats` in a row are equal and not one flat colour (the page has
+        loaded and drawn; the software renderer can show a half-applied update for a frame or
+        two) and, if given, it differs from `differs_from` (an update has arrived)."""
         deadline = time.monotonic() + timeout
+        same = 0
         prev = None
         while True:
             self.evaluate(HIDE_NOTIFICATIONS)
             img = self.screenshot()
+            same = same + 1 if prev is not None and np.array_equal(img, prev) else 1
             changed = differs_from is None or not np.array_equal(img, differs_from)
-            drawn = bool((img != img[0, 0]).any())
-            if prev is not None and np.array_equal(img, prev) and changed and drawn:
+            if same >= repeats and changed and bool((img != img[0, 0]).any()):
                 return img
             if time.monotonic() > deadline:
                 raise TimeoutError("the page did not settle on a new image")
