@@ -89,7 +89,7 @@ class Viewer:
         s.initial_camera.look_at = (0.0, 0.0, 0.75)
         # everything hangs under /world, which `follow` shifts to keep the character centred
         self._world = s.scene.add_frame("/world", show_axes=False)
-        s.scene.add_grid("/world/floor", width=40.0, height=40.0, infinite_grid=True,
+        s.scene.add_grid("/world/floor", width=40.0, height=40.0, infinite_grid=False,
                          cell_size=0.5, section_size=1.0, plane_color=(235, 238, 242),
                          plane_opacity=1.0)
         self._char = self._add_character("/world/character", CHARACTER_RGB, None)
