@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +22,12 @@ class DemoArgs:
     """Clip to play (built-in name or file)."""
     shared_data: Path = Path(__file__).resolve().parents[3] / ".." / "shared" / "data"
     """Folder of the poselib reference clips whose conversion floors are printed."""
+    train_minutes: float = 3.0
+    """Length of the brief training run (0: skip)."""
+    checkpoint: Path = Path(__file__).resolve().parents[3] / "checkpoints" / "walk"
+    """Shipped checkpoint (run folder or .pt file) evaluated at the end."""
+    episodes: int = 8
+    """Evaluation episodes of the shipped checkpoint (20 s cap)."""
 
 
 def playback_error(motion_name: str) -> tuple[dict, float]:
@@ -47,13 +54,35 @@ def main(argv: list[str]) -> int:
         print(f"  {k:<22} {v}")
     print(f"kinematic playback pose error vs clip: {err:.3e} m")
     files = sorted(args.shared_data.glob("*/amp_humanoid_walk.npy"))
-    if not files:
-        print(f"conversion floors: no poselib clips under {args.shared_data}")
-        return 0
-    from motionprior.eval.floor import conversion_floor
+    if files:
+        from motionprior.eval.floor import conversion_floor
 
-    print("conversion floor (poselib FK vs ours, pose error):")
-    for f in files:
-        fl = conversion_floor(f)
-        print(f"  {f.parent.name}/{f.name:<24} mean {fl['mean_m']:.2e} m  max {fl['max_m']:.2e} m")
+        print("conversion floor (poselib FK vs ours, pose error):")
+        for f in files:
+            fl = conversion_floor(f)
+            print(f"  {f.parent.name}/{f.name:<24} mean {fl['mean_m']:.2e} m  "
+                  f"max {fl['max_m']:.2e} m")
+    else:
+        print(f"conversion floors: no poselib clips under {args.shared_data}")
+    if args.train_minutes > 0:
+        from motionprior.cli.train_cmd import train_main
+
+        print(f"\nbrief training: preset walk for {args.train_minutes:g} min")
+        shutil.rmtree(Path("runs") / "demo", ignore_errors=True)  # a fresh run each time
+        train_main(["--preset", "walk", "--max-minutes", str(args.train_minutes),
+                    "--max-samples", str(int(args.train_minutes * 60 * 6000)),
+                    "--out", str(Path("runs") / "demo"), "--eval-every", "0"])
+    if not args.checkpoint.exists():
+        print(f"no shipped checkpoint at {args.checkpoint}")
+        return 0
+    from motionprior.rl.training import evaluate_checkpoint
+
+    print(f"\nshipped checkpoint {args.checkpoint}: {args.episodes} episodes, 20 s cap")
+    Path("runs").mkdir(exist_ok=True)
+    result, _ = evaluate_checkpoint(args.checkpoint, args.episodes, 20.0, (),
+                                    Path("runs") / "demo_checkpoint_eval.json")
+    for key in ("samples", "wall_clock_s", "dtw_pose_error_m", "pose_error_m",
+                "episode_length_s", "fall_rate"):
+        v = result[key]
+        print(f"  {key:<22} {v:.4f}" if isinstance(v, float) else f"  {key:<22} {v}")
     return 0
