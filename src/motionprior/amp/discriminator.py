@@ -13,6 +13,7 @@ from typing import Literal
 import torch
 from torch import Tensor, nn
 
+from motionprior.rl.networks import activation_layer
 from motionprior.rl.normalizer import RunningNorm
 
 Loss = Literal["lsgan", "bce"]
@@ -48,18 +49,9 @@ class DiscriminatorConfig:
     """Capacity (transitions) of the replay buffer of past policy samples."""
     batch_size: int = 512
     """Data samples, and separately policy samples, per discriminator step."""
-    steps_per_iter: int = 10
-    """Discriminator gradient steps per PPO iteration."""
-
-
-def _activation(name: str) -> nn.Module:
-    if name == "relu":
-        return nn.ReLU()
-    if name == "elu":
-        return nn.ELU()
-    if name == "tanh":
-        return nn.Tanh()
-    raise ValueError(f"unknown activation {name!r}; expected relu, elu or tanh")
+    steps_per_iter: int = 2
+    """Discriminator gradient steps per PPO iteration (few: a discriminator that wins
+    leaves the policy a reward with no signal)."""
 
 
 class Discriminator(nn.Module):
@@ -73,7 +65,7 @@ class Discriminator(nn.Module):
         layers: list[nn.Module] = []
         width = in_dim
         for h in self.cfg.hidden:
-            layers += [nn.Linear(width, h), _activation(self.cfg.activation)]
+            layers += [nn.Linear(width, h), activation_layer(self.cfg.activation)]
             width = h
         self.body = nn.Sequential(*layers)
         self.head = nn.Linear(width, 1)

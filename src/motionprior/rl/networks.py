@@ -14,7 +14,7 @@ from motionprior.rl.normalizer import RunningNorm
 Activation = Literal["elu", "relu", "tanh", "silu"]
 
 
-def _activation(name: Activation) -> nn.Module:
+def activation_layer(name: Activation) -> nn.Module:
     if name == "elu":
         return nn.ELU()
     if name == "relu":
@@ -33,7 +33,7 @@ def mlp(
     layers: list[nn.Module] = []
     dims = (in_dim, *hidden)
     for a, b in zip(dims[:-1], dims[1:], strict=True):
-        layers += [nn.Linear(a, b), _activation(activation)]
+        layers += [nn.Linear(a, b), activation_layer(activation)]
     layers.append(nn.Linear(dims[-1], out_dim))
     return nn.Sequential(*layers)
 

@@ -45,8 +45,6 @@ class TrainConfig:
     """Stop after this many environment samples."""
     max_minutes: float = 0.0
     """Stop after this many wall-clock minutes (0: no limit)."""
-    disc_steps: int = 2
-    """Discriminator minibatch steps per iteration."""
     eval_every: int = 50
     """Iterations between pose-error evaluations (0: never)."""
     eval_episodes: int = 8
@@ -140,7 +138,7 @@ class Trainer:
             flat = self._windows.flatten(0, 1)[self._valid.flatten()]
             self.prior.observe_policy([s(flat) for s in self.inputs])
             metrics.update({f"disc/{k}": v for k, v in self.prior.update(
-                self._data_inputs, cfg.disc_steps, self.generator).items()})
+                self._data_inputs, cfg.disc.steps_per_iter, self.generator).items()})
         upd = tic() - t3
         self.iteration += 1
         self.samples += cfg.num_steps * env.num_envs
