@@ -3,6 +3,8 @@
 # torch is pinned through constraints.txt to the CPU build that lies on this machine's disk.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Debian packages for offscreen rendering and the headless-browser tests (quick when present).
+bash scripts/install_viz_deps.sh >/dev/null || echo "warning: viz deps not installed; render/serve tests will skip" >&2
 PY=${PYTHON:-python3}
 if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv

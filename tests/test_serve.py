@@ -41,9 +41,15 @@ def viewer():
 
 
 def _scene(img: np.ndarray) -> np.ndarray:
-    # the left 60% of the page: 3D view only, clear of the control panel (whose frame number
-    # and text change with every frame, which must not count as the pose moving)
-    return img[:, : int(img.shape[1] * 0.6)].astype(int)
+    # 10% to 60% of the page's width: the 3D view around the character, clear of the control
+    # panel (whose text changes with every frame) and of the axes gizmo in the corner
+    w = img.shape[1]
+    return img[:, w // 10: int(w * 0.6)].astype(int)
+
+
+def _bluish(img: np.ndarray) -> np.ndarray:
+    """Mask of the character's pixels: its slate blue, unlike the neutral grey floor and UI."""
+    return (img[..., 2] - img[..., 0]) > 25
 
 
 @needs_chromium
@@ -52,7 +58,7 @@ def test_viewer_in_headless_chromium_shows_character_and_slider_moves_it(viewer)
 
     assert viewer.server.get_host() == "127.0.0.1"  # loopback unless asked otherwise
     with Chromium(WIDTH, HEIGHT) as browser:
-        browser.navigate(viewer.url)
+        browser.navigate(viewer.capture_url)
         deadline = time.monotonic() + 60
         while not viewer.server.get_clients():  # the page's websocket has connected
             assert time.monotonic() < deadline, "the page never connected to the viewer"
@@ -65,19 +71,21 @@ def test_viewer_in_headless_chromium_shows_character_and_slider_moves_it(viewer)
         empty = browser.settled_screenshot(differs_from=first)
         drawn = np.abs(_scene(first) - _scene(empty)).max(-1) > 30
         assert drawn.sum() > 500, "the character should cover part of the view"
-        ys, xs = np.nonzero(drawn)
+        body = _bluish(_scene(first))
+        assert (body & drawn).sum() > 0.8 * body.sum() and not _bluish(_scene(empty)).any()
         viewer.set_visible(True)
         back = _scene(browser.settled_screenshot(differs_from=empty))
-        # shown again at the same frame: the same picture up to shading noise
-        assert (np.abs(back - _scene(first)).max(-1) > 30).sum() < 0.05 * drawn.sum()
+        # shown again at the same frame: the same picture
+        assert (np.abs(back - _scene(first)).max(-1) > 30).sum() < 0.02 * drawn.sum()
 
         viewer.frame.value = 18  # scrub through viser's Python API, as the GUI slider does
-        moved = browser.settled_screenshot(differs_from=first)
-        changed = np.abs(_scene(first) - _scene(moved)).max(-1) > 30
-        assert changed.sum() > 200, "the pose should change with the slider"
-        # the change is the body: it lies where the character is drawn (follow keeps it there)
-        box = changed[ys.min() - 40: ys.max() + 40, max(xs.min() - 40, 0): xs.max() + 40]
-        assert box.sum() > 0.9 * changed.sum()
+        moved = _bluish(_scene(browser.settled_screenshot(differs_from=first)))
+        assert 0.5 < moved.sum() / body.sum() < 2.0
+        # the silhouettes differ even when laid over each other: the pose changed, not only
+        # the character's place
+        shift = np.round(np.argwhere(body).mean(0) - np.argwhere(moved).mean(0)).astype(int)
+        aligned = np.roll(moved, tuple(shift), axis=(0, 1))
+        assert (aligned ^ body).sum() > 0.2 * body.sum(), "the pose should follow the slider"
         assert "frame 18 / " in browser.evaluate("document.body.innerText")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,7 +13,7 @@ import tyro
 
 @dataclass(frozen=True)
 class PlotArgs:
-    runs: tyro.conf.Positional[tuple[Path, ...]]
+    runs: Annotated[tuple[Path, ...], tyro.conf.Positional, tyro.conf.arg(metavar="RUN_DIR")]
     """Run folders (each with metrics.jsonl and config.yaml)."""
     out: Annotated[Path | None, tyro.conf.arg(aliases=("-o",))] = None
     """Folder for the PNGs (default: RUN/plots for one run, plots/ for several)."""
@@ -29,7 +30,8 @@ def main(argv: list[str]) -> int:
     """Write learning curves (pose error, episode length, style and task reward, α for
     adaptive runs) of the given runs, overlaid, as PNGs: one per curve and learning_curves.png
     with all of them."""
-    args = tyro.cli(PlotArgs, args=argv, prog="motionprior plot", description=main.__doc__)
+    args = tyro.cli(PlotArgs, args=argv, prog="motionprior plot",
+                      description=inspect.cleandoc(main.__doc__ or ""))
     from motionprior.viz.plots import PANELS, plot_runs
 
     if not args.runs:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from dataclasses import dataclass, field
@@ -15,7 +16,7 @@ from motionprior.viz.video import CameraConfig
 
 @dataclass(frozen=True)
 class RenderArgs:
-    target: tyro.conf.Positional[str]
+    target: Annotated[str, tyro.conf.Positional, tyro.conf.arg(metavar="TARGET")]
     """A clip (built-in name or file), a YAML manifest or folder of clips, a run folder (its
     best.pt, else last.pt) or a .pt checkpoint."""
     out: Annotated[Path, tyro.conf.arg(aliases=("-o",))] = Path("render.mp4")
@@ -119,7 +120,8 @@ def main(argv: list[str]) -> int:
     """Render a clip, or a policy rolled out from its reference (with --ghost: the reference as
     a translucent ghost), to an mp4 or GIF with a camera tracking the root. Offscreen on the
     CPU: EGL or OSMesa on Mesa's llvmpipe (scripts/install_viz_deps.sh installs them)."""
-    args = tyro.cli(RenderArgs, args=argv, prog="motionprior render", description=main.__doc__)
+    args = tyro.cli(RenderArgs, args=argv, prog="motionprior render",
+                      description=inspect.cleandoc(main.__doc__ or ""))
     try:
         summary = render(args)
     except (ValueError, RuntimeError) as e:

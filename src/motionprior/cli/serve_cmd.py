@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
+import inspect
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import tyro
 
 
 @dataclass(frozen=True)
 class ServeArgs:
-    target: tyro.conf.Positional[str]
+    target: Annotated[str, tyro.conf.Positional, tyro.conf.arg(metavar="TARGET")]
     """A clip (built-in name or file), a YAML manifest or folder of clips (a dropdown picks
     the clip), a run folder (its best.pt, else last.pt) or a .pt checkpoint."""
     host: str = "127.0.0.1"
@@ -70,7 +71,7 @@ def take_screenshot(viewer, path: Path, frame: int, window: tuple[int, int]) -> 
     viewer.playing.value = False
     viewer.frame.value = frame
     with Chromium(*window) as browser:
-        browser.navigate(viewer.url)
+        browser.navigate(viewer.capture_url)
         img = browser.settled_screenshot()
     path.parent.mkdir(parents=True, exist_ok=True)
     Image.fromarray(img).save(path, optimize=True)
@@ -79,7 +80,8 @@ def take_screenshot(viewer, path: Path, frame: int, window: tuple[int, int]) -> 
 def main(argv: list[str]) -> int:
     """Serve a browser viewer (viser) of a clip, a dataset of clips or a policy rollout with
     its reference ghost: play/pause, a frame slider, clip selection. Open the printed URL."""
-    args = tyro.cli(ServeArgs, args=argv, prog="motionprior serve", description=main.__doc__)
+    args = tyro.cli(ServeArgs, args=argv, prog="motionprior serve",
+                      description=inspect.cleandoc(main.__doc__ or ""))
     from motionprior.viz.viewer import Viewer
 
     if args.host not in ("127.0.0.1", "localhost", "::1"):

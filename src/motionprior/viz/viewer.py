@@ -89,7 +89,7 @@ class Viewer:
         s.initial_camera.look_at = (0.0, 0.0, 0.75)
         # everything hangs under /world, which `follow` shifts to keep the character centred
         self._world = s.scene.add_frame("/world", show_axes=False)
-        s.scene.add_grid("/world/floor", width=40.0, height=40.0, infinite_grid=False,
+        s.scene.add_grid("/world/floor", width=40.0, height=40.0, infinite_grid=True,
                          cell_size=0.5, section_size=1.0, plane_color=(235, 238, 242),
                          plane_opacity=1.0)
         self._char = self._add_character("/world/character", CHARACTER_RGB, None)
@@ -119,6 +119,12 @@ class Viewer:
     @property
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}/"
+
+    @property
+    def capture_url(self) -> str:
+        """The page for screenshots: viser's client otherwise lowers its pixel ratio when it
+        renders slowly (software WebGL), so the same scene could come out at two resolutions."""
+        return self.url + "?fixedDpr=1"
 
     def _add_character(self, root: str, rgb: tuple[int, int, int], opacity: float | None):
         mj, m, scene = self._mj, self.model, self.server.scene
