@@ -76,8 +76,11 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
             if cfg.eval_every and it % cfg.eval_every == 0:
                 ev = evaluate_trainer(trainer, cfg.eval_episodes, cfg.eval_seconds)
                 m.update({f"eval/{k}": v for k, v in ev.items() if isinstance(v, float)})
-                if ev["dtw_pose_error_m"] < best:
-                    best = ev["dtw_pose_error_m"]
+                # falls first, then DTW error: a policy that falls at once has a short,
+                # deceptively low pose error
+                score = 10.0 * ev["fall_rate"] + ev["dtw_pose_error_m"]
+                if score < best:
+                    best = score
                     _save(out / "best.pt", trainer, cfg, best, m["wall_s"])
             log.write(json.dumps(m) + "\n")
             log.flush()
@@ -112,10 +115,34 @@ def load_policy(path: Path):
     from motionprior.cli.train_cmd import from_dict
 
     if path.is_dir():
-        path = path / "best.pt" if (path / "best.pt").exists() else path / "last.pt"
+        names = ("best.pt", "last.pt", "policy.pt")
+        path = next((path / n for n in names if (path / n).exists()), path / "last.pt")
     state = load_checkpoint(path)
     cfg = from_dict(TrainConfig, yaml.safe_load(state["config"]))
     return cfg, state, path
+
+
+def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int):
+    """The trained actor-critic (with its observation normaliser) of a checkpoint."""
+    from motionprior.rl.networks import ActorCritic
+
+    p = cfg.ppo
+    policy = ActorCritic(num_obs, 28, actor_hidden=p.actor_hidden, critic_hidden=p.critic_hidden,
+                         activation=p.activation, init_std=p.init_std, learn_std=p.learn_std,
+                         obs_clip=p.obs_clip)
+    policy.load_state_dict(state["trainer"]["ppo"]["policy"])
+    return policy.eval()
+
+
+def export_policy(checkpoint: Path, out: Path) -> None:
+    """A small deployable checkpoint: config and policy only (no optimiser, replay, env)."""
+    state = load_checkpoint(checkpoint)
+    t = state["trainer"]
+    save_checkpoint(out, {"format": "motionprior-policy", "version": 1,
+                          "config": state["config"], "elapsed": state.get("elapsed"),
+                          "best": state.get("best"),
+                          "trainer": {"ppo": {"policy": t["ppo"]["policy"]},
+                                      "samples": t["samples"], "iteration": t["iteration"]}})
 
 
 def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
@@ -123,8 +150,6 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
                         motion_override: str | None = None) -> tuple[dict, Path]:
     """Evaluate a checkpoint; `motion_override` evaluates against another clip than the one
     trained on (custom-dataset runs are measured against the reference walk)."""
-    from motionprior.rl.ppo import PPO
-
     cfg, state, ckpt = load_policy(target)
     library = build_library(motion_override or cfg.motion)
     trainer_state = state["trainer"]
@@ -133,10 +158,9 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     from motionprior.env.imitation import ImitationEnv
 
     num_obs = ImitationEnv(EnvConfig(**{**env_cfg.__dict__, "num_envs": 1}), library).num_obs
-    ppo = PPO(cfg.ppo, num_obs, 28, 1, 1)
-    ppo.load_state_dict(trainer_state["ppo"])
+    policy = policy_from_checkpoint(cfg, state, num_obs)
     refs = {Path(r).stem: with_kinematics(load_motion(r)) for r in references}
-    result = evaluate(library, env_cfg, ppo.policy.act_inference, episodes, seconds, refs)
+    result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),
               "wall_clock_s": float(state.get("elapsed", float("nan"))), **result}
     path = out or ckpt.with_name(ckpt.stem + "_eval.json")

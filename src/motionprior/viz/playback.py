@@ -100,7 +100,7 @@ class PolicySource:
 
         from motionprior.env.imitation import EnvConfig, ImitationEnv
         from motionprior.eval.pose_error import pose_error_per_frame
-        from motionprior.rl.ppo import PPO
+        from motionprior.rl.training import policy_from_checkpoint
         from motionprior.sim.kinematics import motion_qpos
 
         lib = self.library
@@ -112,9 +112,7 @@ class PolicySource:
                           start_at_zero=not random_start, episode_s=seconds + 1.0,
                           tracking=cfg.reward == "tracking")
         env = ImitationEnv(env_cfg, library, seed=seed)
-        ppo = PPO(cfg.ppo, env.num_obs, env.num_actions, 1, 1)
-        ppo.load_state_dict(self._state["trainer"]["ppo"])
-        act = ppo.policy.act_inference
+        act = policy_from_checkpoint(cfg, self._state, env.num_obs).act_inference
 
         n = frame_count(seconds, fps)
         # video frame k shows the latest policy step at or before k / fps
