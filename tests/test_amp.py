@@ -102,7 +102,8 @@ def test_replay_state_round_trip():
 
 def _linear_term(name, in_dim, weight, w, b):
     """A term whose discriminator is exactly D(x) = w . x + b (no hidden layers, no norm)."""
-    cfg = DiscriminatorConfig(hidden=(), normalize_inputs=False, replay_size=100)
+    cfg = DiscriminatorConfig(hidden=(), normalize_inputs=False, replay_size=100, loss="lsgan",
+                              reward_scale=1.0)
     term = StyleTerm.build(name, in_dim, weight, cfg)
     with torch.no_grad():
         term.disc.head.weight.copy_(T([w]))

@@ -17,7 +17,7 @@ from motionprior.cli.train_cmd import preset_config
 from motionprior.env.imitation import EnvConfig
 from motionprior.rl.ppo import PPO, PPOConfig
 from motionprior.rl.trainer import TrainConfig, Trainer, load_checkpoint, save_checkpoint
-from motionprior.rl.training import build_library
+from motionprior.rl.training import build_library, evaluate_checkpoint, export_policy
 
 CLI = [sys.executable, "-m", "motionprior.cli.main"]
 
@@ -143,6 +143,13 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     assert "dtw_pose_error_m" in p.stdout
     result = json.loads(next(run.glob("*_eval.json")).read_text())
     assert result["episodes"] == 2 and 0.0 <= result["fall_rate"] <= 1.0
+
+    # the slim export evaluates to the same numbers as the full checkpoint
+    export_policy(run / "last.pt", tmp_path / "slim" / "policy.pt")
+    assert (tmp_path / "slim" / "policy.pt").stat().st_size < (run / "last.pt").stat().st_size
+    full, _ = evaluate_checkpoint(run / "last.pt", 2, 1.0, (), tmp_path / "a.json")
+    slim, _ = evaluate_checkpoint(tmp_path / "slim", 2, 1.0, (), tmp_path / "b.json")
+    assert full["dtw_pose_error_m"] == slim["dtw_pose_error_m"]
 
 
 def test_adaptive_without_task_is_refused(tmp_path: Path) -> None:

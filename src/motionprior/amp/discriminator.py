@@ -25,7 +25,7 @@ class DiscriminatorConfig:
     """Hidden layer widths of the discriminator MLP."""
     activation: Literal["relu", "elu", "tanh"] = "relu"
     """Hidden-layer nonlinearity."""
-    loss: Loss = "lsgan"
+    loss: Loss = "bce"
     """lsgan: targets +1 (data) / -1 (policy), reward max(0, 1 - 0.25 (D-1)^2) (AMP paper).
     bce: logistic loss, reward -log(max(1 - sigmoid(D), 1e-4)) (GAIL-style)."""
     grad_penalty: float = 5.0
@@ -39,9 +39,9 @@ class DiscriminatorConfig:
     Added to the loss as explicit L2 (optimizer is plain Adam, not AdamW)."""
     lr: float = 1e-4
     """Adam learning rate of the discriminator."""
-    reward_scale: float = 1.0
-    """Multiplier on the style reward; 1.0 keeps the lsgan reward in [0, 1].
-    The adaptive/ratio weighting rules assume [0, 1]; IsaacGymEnvs uses 2.0 with bce."""
+    reward_scale: float = 2.0
+    """Multiplier on the style reward (IsaacGymEnvs uses 2.0 with bce). The adaptive/ratio
+    weighting rules clip mean rewards to [0, 1] when they compute L_S."""
     normalize_inputs: bool = True
     """Standardise inputs with a running mean/std of the data and policy samples.
     The statistics move on every discriminator step, never when computing rewards."""

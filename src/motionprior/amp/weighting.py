@@ -48,7 +48,8 @@ class _LossTracker:
     def _smooth(self, old: float | None, mean_r: float | None) -> float | None:
         if mean_r is None:
             return old
-        new = 1.0 - float(mean_r)
+        # clipped so that a reward scaled beyond [0, 1] (bce x 2) cannot make a loss negative
+        new = 1.0 - min(max(float(mean_r), 0.0), 1.0)
         return new if old is None else self.ema * old + (1.0 - self.ema) * new
 
     def metrics(self) -> dict[str, float]:

@@ -49,10 +49,11 @@ class PPOConfig:
     """Soft bound on action means; actions in [-1, 1] are mapped to PD targets by the env."""
     learning_rate: float = 3e-4
     """Adam learning rate (the start value when the schedule is adaptive)."""
-    schedule: Literal["fixed", "adaptive"] = "fixed"
+    schedule: Literal["fixed", "adaptive"] = "adaptive"
     """'adaptive' scales the learning rate by 1.5 per minibatch to keep the KL near desired_kl."""
-    desired_kl: float = 0.01
-    """Target KL(old || new) per minibatch for the adaptive schedule."""
+    desired_kl: float = 0.05
+    """Target KL(old || new) per minibatch for the adaptive schedule (summed over 28 action
+    dimensions, so larger than the 0.01 of 12-joint robots)."""
     max_grad_norm: float = 1.0
     """Gradient-norm clip, applied to actor and critic separately so that a large early value
     loss does not shrink the policy step through a shared norm."""
@@ -68,11 +69,11 @@ class PPOConfig:
     """Hidden layer sizes of the value MLP."""
     activation: Activation = "elu"
     """Hidden activation of both MLPs."""
-    init_std: float = 0.055
-    """Initial action std, in normalised action units. 0.055 = exp(-2.9), the fixed std of the
-    reference AMP humanoid config; raise it if a task needs more exploration."""
-    learn_std: bool = False
-    """Train the log-std; if False it stays at init_std (as in AMP/DeepMimic)."""
+    init_std: float = 0.2
+    """Initial action std, in normalised action units. AMP's fixed 0.055 (exp(-2.9)) pinned
+    the adaptive learning rate at its floor here (any step exceeded the KL target)."""
+    learn_std: bool = True
+    """Train the log-std (it falls as the policy settles); False keeps it at init_std."""
     obs_clip: float = 5.0
     """Normalised observations are clipped to +- this."""
 
