@@ -43,6 +43,8 @@ class CompareArgs:
     """Evaluation episode cap (s)."""
     num_envs: int = 512
     """Parallel worlds per run."""
+    nthread: int = 0
+    """Simulation threads per run (0: all usable cores)."""
 
 
 def parse_budget(text: str) -> tuple[float, int]:
@@ -75,7 +77,8 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
                       weighting=replace(cfg.weighting, w_task=0.5, w_style=0.5))
     minutes, samples = parse_budget(args.budget)
     return replace(cfg, motion=args.dataset or args.motion, seed=seed, max_minutes=minutes,
-                   max_samples=samples, env=replace(cfg.env, num_envs=args.num_envs))
+                   max_samples=samples, env=replace(cfg.env, num_envs=args.num_envs,
+                                                         nthread=args.nthread))
 
 
 def main(argv: list[str]) -> int:
