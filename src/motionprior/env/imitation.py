@@ -228,11 +228,11 @@ class ImitationEnv:
             fell = fell | contact
         terminated = fell | bad
         truncated = (self.steps >= self.max_steps).to(self.device) & ~terminated
-        if not self.library.motions[0].loop and self.cfg.tracking:
+        if self.cfg.tracking:
             # a tracked non-looping clip ends with its reference
-            ended = torch.as_tensor(self.reference_time() >= self.library.durations[
-                self.ref_clip], device=self.device)
-            truncated = truncated | (ended & ~terminated)
+            ended = ~self.library.loops[self.ref_clip] & (
+                self.reference_time() >= self.library.durations[self.ref_clip])
+            truncated = truncated | (torch.as_tensor(ended, device=self.device) & ~terminated)
         reward = torch.where(bad, torch.zeros_like(reward), reward)
         info["final_obs"] = obs
         self.bad_state_count += int(bad_np.sum())
@@ -271,7 +271,7 @@ def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
     clips = library.sample_clips(n, generator)
     span = dt * (history - 1)
     times = library.sample_times(clips, generator) + np.where(
-        library._loop[clips], 0.0, np.minimum(span, library.durations[clips]))
+        library.loops[clips], 0.0, np.minimum(span, library.durations[clips]))
     past = times[:, None] - dt * np.arange(history - 1, -1, -1)[None, :]
     s = reference_state(library, np.repeat(clips, history), past.reshape(-1))
     vec = state_to_vec(F.KinState.from_motion_state(s, device))

@@ -37,7 +37,7 @@ class MotionLibrary:
         self._frames = counts
         self._fps = np.array([m.fps for m in motions])
         self.durations = np.array([m.duration for m in motions])
-        self._loop = np.array([m.loop for m in motions])
+        self.loops = np.array([m.loop for m in motions])
         self._cycle = np.stack([m.cycle_offset for m in motions])
 
     @property
@@ -58,7 +58,7 @@ class MotionLibrary:
         clips = np.asarray(clips, dtype=np.int64)
         times = np.asarray(times, dtype=np.float64)
         dur = self.durations[clips]
-        loop = self._loop[clips]
+        loop = self.loops[clips]
         cycles = np.where(loop, np.floor(times / dur), 0.0)
         local = np.where(loop, times - cycles * dur, np.clip(times, 0.0, dur))
         pos = local * self._fps[clips]
