@@ -151,7 +151,10 @@ class Trainer:
             "iteration": self.iteration, "samples": self.samples,
             "episode_length": float(np.mean(self._episode_len)) if self._episode_len else 0.0,
             "sps/total": n / (phys + infer + upd), "sps/physics": n / max(phys, 1e-9),
+            "sps/inference": n / max(infer, 1e-9), "sps/update": n / max(upd, 1e-9),
             "time/physics_frac": phys / (phys + infer + upd),
+            "time/inference_frac": infer / (phys + infer + upd),
+            "time/update_frac": upd / (phys + infer + upd),
             "bad_states": env.bad_state_count,
         })
         return metrics
