@@ -201,3 +201,12 @@ def test_shared_deepmimic_clips_load(shared_data: Path) -> None:
         m = load_motion(path)
         assert m.num_frames >= 2 and m.duration > 0, path
     assert mio.resolve_motion(shared_data / "deepmimic" / "motions" / "humanoid3d_walk.txt")
+
+
+def test_custom_dataset_manifest_builds(shared_data) -> None:
+    from motionprior.rl.training import build_library
+
+    root = Path(__file__).resolve().parents[1]
+    lib = build_library(str(root / "configs" / "datasets" / "walk_plus_long_walks.yaml"))
+    assert [m.name for m in lib.motions] == ["walk", "long_walk3", "walk_to_ready_mirror"]
+    assert abs(float(lib.weights.sum()) - 1.0) < 1e-9 and float(lib.weights[2]) == 0.2
