@@ -59,8 +59,10 @@ def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
 def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32,
              seconds: float = 20.0, references: dict[str, Motion] | None = None,
              seed: int = 1234) -> dict:
-    """Evaluate `act(obs) -> actions` on `episodes` worlds started from the clip's beginning."""
-    cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=True,
+    """Evaluate `act(obs) -> actions` on `episodes` worlds, each started from the reference
+    state at a random time of a clip (seeded: the same starts every evaluation). Distinct
+    starts matter: a deterministic policy from one start would give identical episodes."""
+    cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=False,
                   episode_s=seconds)
     env = ImitationEnv(cfg, library, seed=seed)
     bodies, fell, starts, task_reward = rollout_bodies(env, act, seconds)
