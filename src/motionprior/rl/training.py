@@ -159,7 +159,9 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
 
     num_obs = ImitationEnv(EnvConfig(**{**env_cfg.__dict__, "num_envs": 1}), library).num_obs
     policy = policy_from_checkpoint(cfg, state, num_obs)
-    refs = {Path(r).stem: with_kinematics(load_motion(r)) for r in references}
+    # keyed by folder/stem: the IsaacGymEnvs and ProtoMotions walks share a file name
+    refs = {(f"{Path(r).parent.name}/" if Path(r).parent.name else "") + Path(r).stem:
+            with_kinematics(load_motion(r)) for r in references}
     result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),
               "wall_clock_s": float(state.get("elapsed", float("nan"))), **result}
