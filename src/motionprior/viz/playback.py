@@ -43,7 +43,7 @@ def is_policy(target: str | Path) -> bool:
     """A run folder (with a checkpoint) or a `.pt` checkpoint, as opposed to motion clips."""
     p = Path(target)
     if p.is_dir():
-        return (p / "last.pt").exists() or (p / "best.pt").exists()
+        return any((p / n).exists() for n in ("last.pt", "best.pt", "policy.pt"))
     return p.suffix == ".pt" and p.is_file()
 
 
