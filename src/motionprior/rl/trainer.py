@@ -57,9 +57,10 @@ class TrainConfig:
     """Seed of every random generator."""
     device: str = "cpu"
     """Torch device of the networks."""
-    torch_threads: int = 1
-    """Torch intra-op threads (0: torch's default). 1 by default: on a small CPU torch's pool
-    fights MuJoCo's threads for the cores (6x slower training measured on 2 cores)."""
+    torch_threads: int = 0
+    """Torch intra-op threads (0: torch's default). Pass 1 when several runs share the cores:
+    then torch's pool fights MuJoCo's threads (6x slower measured on 2 loaded cores); alone
+    on 2 quiet cores the default was faster (10.1k vs 8.2k samples/s)."""
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
