@@ -7,8 +7,10 @@ import pytest
 import torch
 
 from motionprior.amp.weighting import (
+    AdaptiveStep,
     AdaptiveWeighting,
     FixedWeighting,
+    RatioStep,
     RatioWeighting,
     WeightingConfig,
     make_weighting,
@@ -101,11 +103,11 @@ def test_fixed_rule_is_unchanged_by_updates():
 def test_make_weighting_builds_each_rule_and_refuses_without_task():
     cfg = WeightingConfig(rule="adaptive", w_task=1.0, w_style=1.0, eta=0.2, alpha_min=0.3)
     w = make_weighting(cfg, has_task=True)
-    assert isinstance(w, AdaptiveWeighting) and w.eta == 0.2
+    assert isinstance(w.step, AdaptiveStep) and w.step.eta == 0.2
     w.update(1.0, 0.0)
     w.update(0.0, 1.0)
     assert w.alpha >= 0.3
-    assert isinstance(make_weighting(WeightingConfig(rule="ratio"), True), RatioWeighting)
+    assert isinstance(make_weighting(WeightingConfig(rule="ratio"), True).step, RatioStep)
     assert isinstance(make_weighting(WeightingConfig(), True), FixedWeighting)
     for rule in ("adaptive", "ratio"):
         with pytest.raises(ValueError, match="needs a task reward.*--task heading"):

@@ -99,29 +99,45 @@ class FixedWeighting:
         return {"alpha": self.alpha, **self._losses.metrics()}
 
 
-class _AlphaMix:
-    """State shared by the alpha rules: r = (1 - alpha) w_G r_G + alpha w_S r_S.
+@dataclass(frozen=True)
+class AdaptiveStep:
+    """alpha <- alpha + eta (L_S - L_G) / (L_S + L_G + eps): toward the worse objective,
+    by at most eta per iteration. This rule is ours (not from the AMP paper)."""
 
-    Composed into AdaptiveWeighting and RatioWeighting, which only differ in how alpha moves.
+    eta: float = 0.05
+    eps: float = 1e-8
+
+    def __call__(self, alpha: float, l_g: float, l_s: float) -> float:
+        return alpha + self.eta * (l_s - l_g) / (l_s + l_g + self.eps)
+
+
+@dataclass(frozen=True)
+class RatioStep:
+    """alpha <- ema alpha + (1 - ema) L_S / (L_S + L_G + eps). Also ours."""
+
+    ema: float = 0.9
+    eps: float = 1e-8
+
+    def __call__(self, alpha: float, l_g: float, l_s: float) -> float:
+        return self.ema * alpha + (1.0 - self.ema) * l_s / (l_s + l_g + self.eps)
+
+
+class AlphaWeighting:
+    """r = (1 - alpha) w_G r_G + alpha w_S r_S, alpha moved once per iteration by `step`.
+
+    L_G = 1 - mean(r_G) and L_S = 1 - mean(r_S) are EMA-smoothed (the first update sets the
+    EMA); `step` proposes the new alpha, which is clipped to [alpha_min, alpha_max].
     """
 
-    def __init__(
-        self,
-        w_task: float,
-        w_style: float,
-        alpha_min: float,
-        alpha_max: float,
-        ema: float,
-        alpha0: float,
-        eps: float,
-        rule: str,
-    ) -> None:
+    def __init__(self, w_task: float, w_style: float, step: AdaptiveStep | RatioStep,
+                 alpha_min: float = 0.1, alpha_max: float = 0.9, ema: float = 0.9,
+                 alpha0: float = 0.5) -> None:
         _check_bounds(alpha0, alpha_min, alpha_max)
-        self.w_task, self.w_style = w_task, w_style
-        self.alpha_min, self.alpha_max, self.eps = alpha_min, alpha_max, eps
+        self.w_task, self.w_style, self.step = w_task, w_style, step
+        self.alpha_min, self.alpha_max = alpha_min, alpha_max
         self.alpha = alpha0
         self.losses = _LossTracker(ema)
-        self.rule = rule
+        self.rule = "adaptive" if isinstance(step, AdaptiveStep) else "ratio"
 
     def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
         if r_task is None:
@@ -129,16 +145,13 @@ class _AlphaMix:
         a = self.alpha
         return (1.0 - a) * self.w_task * r_task + a * self.w_style * r_style
 
-    def smoothed_losses(self, mean_r_task: float | None, mean_r_style: float) -> tuple[float, ...]:
-        """Fold this iteration's mean rewards into the EMAs and return (L_G, L_S)."""
+    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
         if mean_r_task is None:
             raise ValueError(f"{self.rule} weighting needs a task reward")
         self.losses.update(mean_r_task, mean_r_style)
         assert self.losses.l_task is not None and self.losses.l_style is not None
-        return self.losses.l_task, self.losses.l_style
-
-    def set_alpha(self, a: float) -> None:
-        self.alpha = min(max(a, self.alpha_min), self.alpha_max)
+        proposed = self.step(self.alpha, self.losses.l_task, self.losses.l_style)
+        self.alpha = min(max(proposed, self.alpha_min), self.alpha_max)
 
     def state_dict(self) -> dict:
         return {"alpha": self.alpha, "L_G": self.losses.l_task, "L_S": self.losses.l_style}
@@ -151,90 +164,20 @@ class _AlphaMix:
         return {"alpha": self.alpha, **self.losses.metrics()}
 
 
-class AdaptiveWeighting:
-    """alpha <- clip(alpha + eta (L_S - L_G) / (L_S + L_G + eps), alpha_min, alpha_max).
-
-    r = (1 - alpha) w_G r_G + alpha w_S r_S. L_G = 1 - mean(r_G) and L_S = 1 - mean(r_S) are
-    EMA-smoothed once per iteration (the first update sets the EMA). The weight moves toward
-    whichever objective is further from its optimum, by at most eta per iteration.
-    This rule is ours (not from the AMP paper), as is RatioWeighting.
-    """
-
-    def __init__(
-        self,
-        w_task: float,
-        w_style: float,
-        eta: float = 0.05,
-        alpha_min: float = 0.1,
-        alpha_max: float = 0.9,
-        ema: float = 0.9,
-        alpha0: float = 0.5,
-        eps: float = 1e-8,
-    ) -> None:
-        self.eta = eta
-        self._mix = _AlphaMix(w_task, w_style, alpha_min, alpha_max, ema, alpha0, eps, "adaptive")
-
-    @property
-    def alpha(self) -> float:
-        return self._mix.alpha
-
-    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
-        return self._mix.combine(r_task, r_style)
-
-    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
-        l_g, l_s = self._mix.smoothed_losses(mean_r_task, mean_r_style)
-        self._mix.set_alpha(self.alpha + self.eta * (l_s - l_g) / (l_s + l_g + self._mix.eps))
-
-    def state_dict(self) -> dict:
-        return self._mix.state_dict()
-
-    def load_state_dict(self, state: dict) -> None:
-        self._mix.load_state_dict(state)
-
-    def metrics(self) -> dict[str, float]:
-        return self._mix.metrics()
+def AdaptiveWeighting(w_task: float, w_style: float, eta: float = 0.05,  # noqa: N802
+                      alpha_min: float = 0.1, alpha_max: float = 0.9, ema: float = 0.9,
+                      alpha0: float = 0.5, eps: float = 1e-8) -> AlphaWeighting:
+    """Adaptive AMP's weighting: `AlphaWeighting` with the `AdaptiveStep` rule."""
+    return AlphaWeighting(w_task, w_style, AdaptiveStep(eta, eps), alpha_min, alpha_max, ema,
+                          alpha0)
 
 
-class RatioWeighting:
-    """alpha tracks L_S / (L_S + L_G + eps): alpha <- clip(ema alpha + (1 - ema) target).
-
-    r = (1 - alpha) w_G r_G + alpha w_S r_S, with L_G, L_S EMA-smoothed as in
-    AdaptiveWeighting; the same ema then smooths alpha itself. This rule is ours.
-    """
-
-    def __init__(
-        self,
-        w_task: float,
-        w_style: float,
-        alpha_min: float = 0.1,
-        alpha_max: float = 0.9,
-        ema: float = 0.9,
-        alpha0: float = 0.5,
-        eps: float = 1e-8,
-    ) -> None:
-        self.ema = ema
-        self._mix = _AlphaMix(w_task, w_style, alpha_min, alpha_max, ema, alpha0, eps, "ratio")
-
-    @property
-    def alpha(self) -> float:
-        return self._mix.alpha
-
-    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
-        return self._mix.combine(r_task, r_style)
-
-    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
-        l_g, l_s = self._mix.smoothed_losses(mean_r_task, mean_r_style)
-        target = l_s / (l_s + l_g + self._mix.eps)
-        self._mix.set_alpha(self.ema * self.alpha + (1.0 - self.ema) * target)
-
-    def state_dict(self) -> dict:
-        return self._mix.state_dict()
-
-    def load_state_dict(self, state: dict) -> None:
-        self._mix.load_state_dict(state)
-
-    def metrics(self) -> dict[str, float]:
-        return self._mix.metrics()
+def RatioWeighting(w_task: float, w_style: float, alpha_min: float = 0.1,  # noqa: N802
+                   alpha_max: float = 0.9, ema: float = 0.9, alpha0: float = 0.5,
+                   eps: float = 1e-8) -> AlphaWeighting:
+    """`AlphaWeighting` with the `RatioStep` rule (the same ema smooths losses and alpha)."""
+    return AlphaWeighting(w_task, w_style, RatioStep(ema, eps), alpha_min, alpha_max, ema,
+                          alpha0)
 
 
 @dataclass
