@@ -10,10 +10,10 @@ from typing import Literal
 
 import tyro
 
-from motionprior.cli.train_cmd import config_from_yaml, preset_config
+from motionprior.cli.train_cmd import preset_config
 from motionprior.eval.report import write_report
 from motionprior.motion.errors import MotionFileError
-from motionprior.rl.trainer import TrainConfig
+from motionprior.rl.trainer import TrainConfig, config_from_yaml
 
 VARIANTS = ("tracking", "amp", "adaptive", "hierarchical", "adaptive-hierarchical")
 
@@ -118,7 +118,7 @@ def main(argv: list[str]) -> int:
                 cfg = run_config(variant, args.task, seed, args)
                 resume = (run / "last.pt").exists()
                 if resume:
-                    cfg = config_from_yaml(run / "config.yaml")
+                    cfg = config_from_yaml((run / "config.yaml").read_text())
                     print(f"{run.name}: resuming")
                 run_training(cfg, run, resume=resume, progress=sys.stdout.isatty())
                 evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds,

@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
-import typing
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated, Literal
 
 import tyro
-import yaml
 
 from motionprior.amp.weighting import WeightingConfig
 from motionprior.env.imitation import EnvConfig
 from motionprior.env.tasks import TaskConfig
 from motionprior.motion.errors import MotionFileError
-from motionprior.rl.trainer import TrainConfig, to_jsonable
+from motionprior.rl.trainer import TrainConfig, config_from_yaml
 from motionprior.rl.training import build_library, run_training
 
 Preset = Literal["walk", "walk-heading", "walk-tracking", "walk-hierarchical",
@@ -85,7 +82,7 @@ def train_main(argv: list[str]) -> int:
         if not cfg_file.exists():
             print(f"error: {cfg_file}: no config.yaml in the run folder", file=sys.stderr)
             return 2
-        cfg = config_from_yaml(cfg_file)
+        cfg = config_from_yaml(cfg_file.read_text())
         progress = "--no-progress" not in rest
         return run_training(cfg, run, resume=True, progress=progress)
     args = tyro.cli(RunArgs, args=rest, prog="motionprior train",
@@ -102,31 +99,6 @@ def train_main(argv: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return run_training(cfg, out, resume=False, progress=args.progress)
-
-
-def config_from_yaml(path: Path) -> TrainConfig:
-    """Rebuild a TrainConfig from a run's config.yaml."""
-    return from_dict(TrainConfig, yaml.safe_load(path.read_text()))
-
-
-def from_dict(cls, data: dict):
-    """Build a (nested) dataclass from plain data; lists become tuples where typed so."""
-    hints = typing.get_type_hints(cls)
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in data:
-            continue
-        v, hint = data[f.name], hints[f.name]
-        if dataclasses.is_dataclass(hint):
-            v = from_dict(hint, v)
-        elif isinstance(v, list):
-            v = tuple(v)
-        kwargs[f.name] = v
-    return cls(**kwargs)
-
-
-def save_config(cfg: TrainConfig, path: Path) -> None:
-    path.write_text(yaml.safe_dump(to_jsonable(cfg), sort_keys=False))
 
 
 @dataclass(frozen=True)

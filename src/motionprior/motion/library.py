@@ -18,8 +18,7 @@ from motionprior.motion.motion import Motion, blend_frames, frame_arrays
 
 
 class MotionLibrary:
-    def __init__(self, motions: Sequence[Motion], weights: Sequence[float] | None = None,
-                 device: str | torch.device = "cpu"):
+    def __init__(self, motions: Sequence[Motion], weights: Sequence[float] | None = None):
         if not motions:
             raise ValueError("a motion library needs at least one clip")
         if any(m.body_pos is None for m in motions):
@@ -28,7 +27,6 @@ class MotionLibrary:
         if w.shape != (len(motions),) or np.any(w < 0) or w.sum() <= 0:
             raise ValueError("clip weights must be non-negative, one per clip, not all zero")
         self.motions = list(motions)
-        self.device = torch.device(device)
         self.weights = torch.as_tensor(w / w.sum(), dtype=torch.float64)
         tables = [frame_arrays(m) for m in motions]
         self._table = {k: np.concatenate([t[k] for t in tables]) for k in tables[0]}
@@ -66,10 +64,6 @@ class MotionLibrary:
         a = pos - f0
         g0 = self._start[clips] + f0
         return blend_frames(self._table, g0, g0 + 1, a, cycles[:, None] * self._cycle[clips])
-
-    def state_torch(self, clips: np.ndarray, times: np.ndarray) -> dict[str, torch.Tensor]:
-        return {k: torch.as_tensor(v, dtype=torch.float32, device=self.device)
-                for k, v in self.state(clips, times).items()}
 
 
 def read_manifest(path: str | Path) -> list[tuple[str, float]]:

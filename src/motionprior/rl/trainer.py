@@ -7,14 +7,17 @@ discriminator update from the replay buffer and motion-library windows; weightin
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
-from dataclasses import asdict, dataclass, field
+import typing
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 import torch
+import yaml
 
 from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
@@ -82,8 +85,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)  # network initialisation
         self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
         history = max([s.window for s in self.inputs] + [2])
-        env_cfg = EnvConfig(**{**asdict_shallow(cfg.env), "history": history,
-                               "tracking": cfg.reward == "tracking"})
+        env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
         self.env = ImitationEnv(env_cfg, library, seed=cfg.seed, device=self.device)
         self.generator = torch.Generator().manual_seed(cfg.seed + 1)
         self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
@@ -215,13 +217,30 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
 
 
-def asdict_shallow(obj) -> dict:
-    """Dataclass fields without recursing into nested dataclasses (unlike `asdict`)."""
-    return {k: getattr(obj, k) for k in obj.__dataclass_fields__}
+def config_to_yaml(cfg: TrainConfig) -> str:
+    """The resolved config as YAML (saved beside each run and inside its checkpoints)."""
+    return yaml.safe_dump(json.loads(json.dumps(asdict(cfg), default=str)), sort_keys=False)
 
 
-def to_jsonable(cfg) -> dict:
-    return json.loads(json.dumps(asdict(cfg), default=str))
+def config_from_yaml(text: str) -> TrainConfig:
+    """Inverse of `config_to_yaml`."""
+    return from_dict(TrainConfig, yaml.safe_load(text))
+
+
+def from_dict(cls, data: dict):
+    """Build a (nested) dataclass from plain data; lists become tuples where typed so."""
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        v, hint = data[f.name], hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            v = from_dict(hint, v)
+        elif isinstance(v, list):
+            v = tuple(v)
+        kwargs[f.name] = v
+    return cls(**kwargs)
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:

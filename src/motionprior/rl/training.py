@@ -5,20 +5,20 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
-import yaml
-
-from motionprior.env.imitation import EnvConfig
+from motionprior.env.imitation import ImitationEnv
 from motionprior.eval.policy_eval import evaluate
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary, read_manifest
 from motionprior.rl.trainer import (
     TrainConfig,
     Trainer,
+    config_from_yaml,
+    config_to_yaml,
     load_checkpoint,
     save_checkpoint,
-    to_jsonable,
 )
 from motionprior.sim.kinematics import with_kinematics
 
@@ -49,8 +49,6 @@ def _progress(enabled: bool):
 def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = True) -> int:
     from torch.utils.tensorboard import SummaryWriter
 
-    from motionprior.cli.train_cmd import save_config
-
     library = build_library(cfg.motion)
     trainer = Trainer(cfg, library)
     out.mkdir(parents=True, exist_ok=True)
@@ -60,7 +58,7 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
         best = float(state.get("best", math.inf))
         elapsed0 = float(state.get("elapsed", 0.0))
     else:
-        save_config(cfg, out / "config.yaml")
+        (out / "config.yaml").write_text(config_to_yaml(cfg))
         best, elapsed0 = math.inf, 0.0
     writer = SummaryWriter(str(out / "tb"))
     start = time.time()
@@ -100,7 +98,7 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
 
 def _save(path: Path, trainer: Trainer, cfg: TrainConfig, best: float, elapsed: float) -> None:
     save_checkpoint(path, {"format": "motionprior-checkpoint", "version": 1,
-                           "config": yaml.safe_dump(to_jsonable(cfg)),
+                           "config": config_to_yaml(cfg),
                            "trainer": trainer.state_dict(), "best": best, "elapsed": elapsed})
 
 
@@ -112,13 +110,11 @@ def evaluate_trainer(trainer: Trainer, episodes: int, seconds: float) -> dict:
 
 def load_policy(path: Path):
     """(TrainConfig, policy act function, checkpoint dict) from a checkpoint or run folder."""
-    from motionprior.cli.train_cmd import from_dict
-
     if path.is_dir():
         names = ("best.pt", "last.pt", "policy.pt")
         path = next((path / n for n in names if (path / n).exists()), path / "last.pt")
     state = load_checkpoint(path)
-    cfg = from_dict(TrainConfig, yaml.safe_load(state["config"]))
+    cfg = config_from_yaml(state["config"])
     return cfg, state, path
 
 
@@ -153,11 +149,8 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     cfg, state, ckpt = load_policy(target)
     library = build_library(motion_override or cfg.motion)
     trainer_state = state["trainer"]
-    env_cfg = EnvConfig(**{**{k: getattr(cfg.env, k) for k in cfg.env.__dataclass_fields__},
-                           "tracking": cfg.reward == "tracking"})
-    from motionprior.env.imitation import ImitationEnv
-
-    num_obs = ImitationEnv(EnvConfig(**{**env_cfg.__dict__, "num_envs": 1}), library).num_obs
+    env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
+    num_obs = ImitationEnv(replace(env_cfg, num_envs=1), library).num_obs
     policy = policy_from_checkpoint(cfg, state, num_obs)
     # keyed by folder/stem: the IsaacGymEnvs and ProtoMotions walks share a file name
     refs = {(f"{Path(r).parent.name}/" if Path(r).parent.name else "") + Path(r).stem:

@@ -98,7 +98,7 @@ class PolicySource:
                  random_start: bool = False, seed: int = 0) -> Playback:
         import torch
 
-        from motionprior.env.imitation import EnvConfig, ImitationEnv
+        from motionprior.env.imitation import ImitationEnv
         from motionprior.eval.pose_error import pose_error_per_frame
         from motionprior.rl.training import policy_from_checkpoint
         from motionprior.sim.kinematics import motion_qpos
@@ -107,8 +107,7 @@ class PolicySource:
         # one-hot clip weights: every world tracks the chosen clip
         library = MotionLibrary(lib.motions, np.eye(lib.num_clips)[clip])
         cfg = self.cfg
-        fields = {k: getattr(cfg.env, k) for k in cfg.env.__dataclass_fields__}
-        env_cfg = replace(EnvConfig(**fields), num_envs=worlds, rsi_prob=1.0,
+        env_cfg = replace(cfg.env, num_envs=worlds, rsi_prob=1.0,
                           start_at_zero=not random_start, episode_s=seconds + 1.0,
                           tracking=cfg.reward == "tracking")
         env = ImitationEnv(env_cfg, library, seed=seed)
