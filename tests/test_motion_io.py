@@ -204,7 +204,7 @@ def test_shared_deepmimic_clips_load(shared_data: Path) -> None:
 
 
 def test_custom_dataset_manifest_builds(shared_data) -> None:
-    from motionprior.rl.training import build_library
+    from motionprior.train.data import build_library
 
     root = Path(__file__).resolve().parents[1]
     lib = build_library(str(root / "configs" / "datasets" / "walk_plus_long_walks.yaml"))

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from motionprior.eval.pose_error import (
+from motionprior.motion.pose_error import (
     dtw_align,
     dtw_pose_error,
     pose_cost_matrix,

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
+from motionprior.nn.normalizer import RunningNorm
 from motionprior.rl.networks import ActorCritic
-from motionprior.rl.normalizer import RunningNorm
 from motionprior.rl.ppo import PPO, PPOConfig, bound_loss, clipped_surrogate, value_loss
 
 
@@ -138,7 +138,8 @@ def test_running_norm_matches_numpy(device: str) -> None:
 
 
 def test_learn_std_switch() -> None:
-    fixed = ActorCritic(4, 2, actor_hidden=(8,), critic_hidden=(8,), init_std=0.3)
+    fixed = ActorCritic(4, 2, actor_hidden=(8,), critic_hidden=(8,), init_std=0.3,
+                        learn_std=False)
     learned = ActorCritic(4, 2, actor_hidden=(8,), critic_hidden=(8,), init_std=0.3, learn_std=True)
     assert all(p is not fixed.log_std for p in fixed.parameters())
     assert any(p is learned.log_std for p in learned.parameters())

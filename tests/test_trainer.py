@@ -13,11 +13,14 @@ import torch
 
 from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
-from motionprior.cli.train_cmd import preset_config
 from motionprior.env.imitation import EnvConfig
 from motionprior.rl.ppo import PPO, PPOConfig
-from motionprior.rl.trainer import TrainConfig, Trainer, load_checkpoint, save_checkpoint
-from motionprior.rl.training import build_library, evaluate_checkpoint, export_policy
+from motionprior.train.checkpoint import export_policy
+from motionprior.train.config import TrainConfig
+from motionprior.train.data import build_library
+from motionprior.train.evaluation import evaluate_checkpoint
+from motionprior.train.presets import preset_config
+from motionprior.train.trainer import Trainer
 
 CLI = [sys.executable, "-m", "motionprior.cli.main"]
 
@@ -51,9 +54,9 @@ def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> N
     first = Trainer(cfg, walk_library)
     for _ in range(2):
         first.iterate()
-    save_checkpoint(tmp_path / "last.pt", {"trainer": first.state_dict()})
+    torch.save({"trainer": first.state_dict()}, tmp_path / "last.pt")
     resumed = Trainer(cfg, walk_library)
-    resumed.load_state_dict(load_checkpoint(tmp_path / "last.pt")["trainer"])
+    resumed.load_state_dict(torch.load(tmp_path / "last.pt", weights_only=True)["trainer"])
     for _ in range(2):
         resumed.iterate()
 

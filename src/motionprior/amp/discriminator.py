@@ -13,8 +13,8 @@ from typing import Literal
 import torch
 from torch import Tensor, nn
 
-from motionprior.rl.networks import activation_layer
-from motionprior.rl.normalizer import RunningNorm
+from motionprior.nn.mlp import activation_layer
+from motionprior.nn.normalizer import RunningNorm
 
 Loss = Literal["lsgan", "bce"]
 

@@ -120,7 +120,7 @@ def _verdict(ratio: float, target: float) -> str:
 
 
 def bench_env(args: EnvBench) -> int:
-    from motionprior.rl.training import build_library
+    from motionprior.train.data import build_library
 
     library = build_library(args.motion)
     print(_header(args.nthread))
@@ -148,8 +148,9 @@ def bench_env(args: EnvBench) -> int:
 
 
 def bench_train(args: TrainBench) -> int:
-    from motionprior.rl.trainer import TrainConfig, Trainer
-    from motionprior.rl.training import build_library
+    from motionprior.train.config import TrainConfig
+    from motionprior.train.data import build_library
+    from motionprior.train.trainer import Trainer
 
     cfg = TrainConfig(motion=args.motion, reward=args.reward, variant=args.variant,
                       num_steps=args.num_steps, torch_threads=args.torch_threads,

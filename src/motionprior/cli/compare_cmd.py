@@ -10,10 +10,10 @@ from typing import Literal
 
 import tyro
 
-from motionprior.cli.train_cmd import preset_config
 from motionprior.eval.report import write_report
 from motionprior.motion.errors import MotionFileError
-from motionprior.rl.trainer import TrainConfig, config_from_yaml
+from motionprior.train.config import TrainConfig, config_from_yaml
+from motionprior.train.presets import preset_config
 
 VARIANTS = ("tracking", "amp", "adaptive", "hierarchical", "adaptive-hierarchical")
 
@@ -85,7 +85,9 @@ def main(argv: list[str]) -> int:
     """Train every (variant, seed) with the same budget, one after another, evaluate each final
     policy with the same evaluator, and write report.md, results.json and learning curves.
     Resumable: finished runs are skipped and interrupted ones resumed."""
-    from motionprior.rl.training import build_library, evaluate_checkpoint, run_training
+    from motionprior.train.data import build_library
+    from motionprior.train.evaluation import evaluate_checkpoint
+    from motionprior.train.run import run_training
 
     args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]

@@ -10,8 +10,8 @@ import numpy as np
 import tyro
 
 from motionprior.characters import humanoid28
-from motionprior.eval.pose_error import pose_error
 from motionprior.motion.io import load_motion
+from motionprior.motion.pose_error import pose_error
 from motionprior.sim.backend import CpuBackend
 from motionprior.sim.kinematics import motion_qpos, motion_qvel, with_kinematics
 
@@ -75,7 +75,7 @@ def main(argv: list[str]) -> int:
     if not args.checkpoint.exists():
         print(f"no shipped checkpoint at {args.checkpoint}")
         return 0
-    from motionprior.rl.training import evaluate_checkpoint
+    from motionprior.train.evaluation import evaluate_checkpoint
 
     print(f"\nshipped checkpoint {args.checkpoint}: {args.episodes} episodes, 20 s cap")
     Path("runs").mkdir(exist_ok=True)

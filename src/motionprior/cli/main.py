@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 
-from motionprior.motion.errors import MotionFileError
+from motionprior.errors import InputFileError
 
 
 def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return commands[name][1](rest)
-    except MotionFileError as e:
+    except InputFileError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
 

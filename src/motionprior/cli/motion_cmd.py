@@ -254,7 +254,7 @@ def resample_to(motion: Motion, fps: float, duration: float) -> Motion:
 
 def pose_errors(pred: Motion, ref: Motion, dtw: bool) -> dict[str, object]:
     """Time-aligned (common prefix at PRED's fps) and optionally DTW pose errors, metres."""
-    from motionprior.eval.pose_error import dtw_align, pose_error_per_frame
+    from motionprior.motion.pose_error import dtw_align, pose_error_per_frame
     from motionprior.sim.kinematics import with_kinematics
 
     same_rate = abs(ref.fps - pred.fps) <= 1e-6 * pred.fps

@@ -4,41 +4,16 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import tyro
 
-from motionprior.amp.weighting import WeightingConfig
-from motionprior.env.imitation import EnvConfig
-from motionprior.env.tasks import TaskConfig
-from motionprior.motion.errors import MotionFileError
-from motionprior.rl.trainer import TrainConfig, config_from_yaml
-from motionprior.rl.training import build_library, run_training
-
-Preset = Literal["walk", "walk-heading", "walk-tracking", "walk-hierarchical",
-                 "walk-heading-adaptive", "walk-heading-hierarchical",
-                 "walk-heading-adaptive-hierarchical"]
-
-
-def preset_config(name: str) -> TrainConfig:
-    """The named starting configuration; every field stays overridable on the CLI."""
-    heading = "heading" in name
-    cfg = TrainConfig(
-        motion="walk",
-        reward="tracking" if name == "walk-tracking" else "amp",
-        variant="hierarchical" if "hierarchical" in name else "amp",
-        env=EnvConfig(task=TaskConfig(name="heading" if heading else "none")),
-        weighting=WeightingConfig(
-            rule="adaptive" if "adaptive" in name else "fixed",
-            w_task=0.5 if heading else 0.0, w_style=0.5 if heading else 1.0),
-    )
-    if "adaptive" in name:  # (1-a) w_G r_G + a w_S r_S at a=0.5 matches the fixed 0.5/0.5
-        cfg = replace(cfg, weighting=replace(cfg.weighting, w_task=1.0, w_style=1.0))
-    if name == "walk-tracking":
-        cfg = replace(cfg, weighting=WeightingConfig(rule="fixed", w_task=0.0, w_style=1.0))
-    return cfg
+from motionprior.errors import InputFileError
+from motionprior.train.config import TrainConfig, apply_overrides, read_config
+from motionprior.train.presets import PRESETS, preset_config
+from motionprior.train.run import run_training
 
 
 def _split_preset(argv: list[str]) -> tuple[str, list[str]]:
@@ -67,38 +42,72 @@ class RunArgs:
     """Show a progress bar."""
 
 
+def _split_resume(argv: list[str]) -> tuple[Path, list[str], bool, list[str]] | None:
+    """`--resume DIR [--override F=V ...] [--no-progress]` -> (dir, overrides, progress,
+    anything else)."""
+    if "--resume" not in argv and not any(a.startswith("--resume=") for a in argv):
+        return None
+    run, overrides, progress, rest, i = None, [], True, [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a in ("--resume", "--override") and i + 1 < len(argv):
+            if a == "--resume":
+                run = Path(argv[i + 1])
+            else:
+                overrides.append(argv[i + 1])
+            i += 2
+            continue
+        if a.startswith("--resume="):
+            run = Path(a.split("=", 1)[1])
+        elif a.startswith("--override="):
+            overrides.append(a.split("=", 1)[1])
+        elif a == "--no-progress":
+            progress = False
+        else:
+            rest.append(a)
+        i += 1
+    return run, overrides, progress, rest
+
+
 def train_main(argv: list[str]) -> int:
-    """Train a policy. `--preset NAME` picks the starting configuration (walk, walk-heading,
-    walk-tracking, walk-hierarchical, walk-heading-adaptive, walk-heading-hierarchical,
-    walk-heading-adaptive-hierarchical); any field can then be overridden."""
+    """Train a policy. `--preset NAME` picks the starting configuration (walk, walk-ship,
+    walk-heading, walk-tracking, walk-hierarchical, walk-heading-adaptive,
+    walk-heading-hierarchical, walk-heading-adaptive-hierarchical); any field can then be
+    overridden. `--resume DIR` continues a run exactly as recorded; to change a field on
+    resume, say so: `--resume DIR --override ppo.learning_rate=1e-4` (recorded in the run's
+    provenance with the iteration where it took effect)."""
     preset, rest = _split_preset(argv)
-    if preset not in Preset.__args__:
-        print(f"error: unknown preset {preset!r}; choose from {', '.join(Preset.__args__)}",
+    if preset not in PRESETS:
+        print(f"error: unknown preset {preset!r}; choose from {', '.join(PRESETS)}",
               file=sys.stderr)
         return 2
-    if "--resume" in rest:
-        run = Path(rest[rest.index("--resume") + 1])
-        cfg_file = run / "config.yaml"
-        if not cfg_file.exists():
-            print(f"error: {cfg_file}: no config.yaml in the run folder", file=sys.stderr)
+    resume = _split_resume(rest)
+    if resume is not None:
+        run, overrides, progress, extra = resume
+        if run is None:
+            print("error: --resume needs a run folder", file=sys.stderr)
             return 2
-        cfg = config_from_yaml(cfg_file.read_text())
-        progress = "--no-progress" not in rest
-        return run_training(cfg, run, resume=True, progress=progress)
+        if extra:
+            print(f"error: {run}: --resume continues the recorded configuration; to change a "
+                  f"field use --override FIELD=VALUE (got {' '.join(extra)})", file=sys.stderr)
+            return 2
+        try:
+            cfg, changed = apply_overrides(read_config(run / "config.yaml"), tuple(overrides))
+            if not (run / "last.pt").exists():
+                raise InputFileError(run, "no last.pt to resume from")
+            return run_training(cfg, run, resume=True, progress=progress, overrides=changed)
+        except InputFileError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
     args = tyro.cli(RunArgs, args=rest, prog="motionprior train",
                     default=RunArgs(preset_config(preset)), description=train_main.__doc__)
     cfg = args.config
-    if cfg.weighting.rule != "fixed" and cfg.env.task.name == "none":
-        print(f"error: {cfg.weighting.rule} weighting needs a task reward: use a heading preset "
-              "(--env.task.name heading) or --weighting.rule fixed", file=sys.stderr)
-        return 2
     out = args.out or Path("runs") / f"{preset}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
-        build_library(cfg.motion)  # validate the data before creating the run folder
-    except MotionFileError as e:
+        return run_training(cfg, out, resume=False, progress=args.progress)
+    except InputFileError as e:  # bad data or config: caught before the run folder exists
         print(f"error: {e}", file=sys.stderr)
         return 2
-    return run_training(cfg, out, resume=False, progress=args.progress)
 
 
 @dataclass(frozen=True)
@@ -113,21 +122,26 @@ class EvalArgs:
     """Extra reference clips (files or built-in names) for DTW pose error."""
     out: Path | None = None
     """Where to write the JSON (default: next to the checkpoint)."""
+    seed: int = 1234
+    """Seed of the episodes' start times; must differ from the run's `eval_seed` (100 by
+    default), which chose best.pt."""
 
 
 def eval_main(argv: list[str]) -> int:
     """Evaluate a trained policy deterministically and print a table."""
-    from motionprior.rl.training import evaluate_checkpoint
+    from motionprior.train.evaluation import evaluate_checkpoint
 
     args = tyro.cli(EvalArgs, args=argv, prog="motionprior eval", description=eval_main.__doc__)
     try:
         result, path = evaluate_checkpoint(args.target, args.episodes, args.seconds,
-                                           args.reference, args.out)
-    except MotionFileError as e:
+                                           args.reference, args.out, seed=args.seed)
+    except (InputFileError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(f"{'metric':<34} value")
     for k, v in result.items():
+        if k == "provenance":
+            continue
         print(f"{k:<34} {v:.4f}" if isinstance(v, float) else f"{k:<34} {v}")
     print(f"wrote {path}")
     return 0

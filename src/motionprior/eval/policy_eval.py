@@ -8,9 +8,9 @@ import numpy as np
 import torch
 
 from motionprior.env.imitation import EnvConfig, ImitationEnv
-from motionprior.eval.pose_error import dtw_pose_error, pose_error
 from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
+from motionprior.motion.pose_error import dtw_pose_error, pose_error
 
 
 def rollout_bodies(env: ImitationEnv, act, seconds: float

@@ -20,9 +20,9 @@ import numpy as np
 
 from motionprior.characters.humanoid28 import BODIES, BODY_NAMES, FOOT_BODIES, HINGES
 from motionprior.characters.humanoid28 import joint_ranges as _joint_ranges
-from motionprior.eval.pose_error import pose_cost_matrix
 from motionprior.motion import quat as Q
 from motionprior.motion.motion import Motion
+from motionprior.motion.pose_error import pose_cost_matrix
 
 DUPLICATE_TOL = 1e-6  # consecutive poses closer than this (any coordinate) are one pose
 LIMIT_TOL = 1e-6  # rad; excess below this is rounding, not a violation

@@ -1,8 +1,7 @@
-"""On-policy RL: PPO learner, actor-critic networks, rollout storage, observation normaliser."""
+"""On-policy RL: a generic PPO learner, actor-critic networks, rollout storage."""
 
-from motionprior.rl.networks import ActorCritic, mlp
-from motionprior.rl.normalizer import RunningNorm
+from motionprior.rl.networks import ActorCritic
 from motionprior.rl.ppo import PPO, PPOConfig
 from motionprior.rl.storage import RolloutStorage
 
-__all__ = ["PPO", "ActorCritic", "PPOConfig", "RolloutStorage", "RunningNorm", "mlp"]
+__all__ = ["PPO", "ActorCritic", "PPOConfig", "RolloutStorage"]

@@ -3,39 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import torch
 from torch import nn
 from torch.distributions import Normal
 
-from motionprior.rl.normalizer import RunningNorm
-
-Activation = Literal["elu", "relu", "tanh", "silu"]
-
-
-def activation_layer(name: Activation) -> nn.Module:
-    if name == "elu":
-        return nn.ELU()
-    if name == "relu":
-        return nn.ReLU()
-    if name == "tanh":
-        return nn.Tanh()
-    if name == "silu":
-        return nn.SiLU()
-    raise ValueError(f"unknown activation {name!r}")
-
-
-def mlp(
-    in_dim: int, hidden: tuple[int, ...], out_dim: int, activation: Activation = "elu"
-) -> nn.Sequential:
-    """Linear layers of sizes ``in_dim -> *hidden -> out_dim``, activation between them."""
-    layers: list[nn.Module] = []
-    dims = (in_dim, *hidden)
-    for a, b in zip(dims[:-1], dims[1:], strict=True):
-        layers += [nn.Linear(a, b), activation_layer(activation)]
-    layers.append(nn.Linear(dims[-1], out_dim))
-    return nn.Sequential(*layers)
+from motionprior.nn.mlp import Activation, mlp
+from motionprior.nn.normalizer import RunningNorm
 
 
 def _orthogonal_init(net: nn.Sequential, last_gain: float) -> None:
@@ -63,8 +37,8 @@ class ActorCritic(nn.Module):
         actor_hidden: tuple[int, ...] = (256, 128),
         critic_hidden: tuple[int, ...] = (256, 128),
         activation: Activation = "elu",
-        init_std: float = 0.055,
-        learn_std: bool = False,
+        init_std: float = 0.2,
+        learn_std: bool = True,
         obs_clip: float = 5.0,
     ):
         super().__init__()

@@ -121,6 +121,13 @@ def gaussian_kl(
     return kl.sum(-1)
 
 
+def build_policy(cfg: PPOConfig, num_obs: int, num_actions: int) -> ActorCritic:
+    """The actor-critic a PPO learner with `cfg` trains (also how checkpoints rebuild it)."""
+    return ActorCritic(num_obs, num_actions, actor_hidden=cfg.actor_hidden,
+                       critic_hidden=cfg.critic_hidden, activation=cfg.activation,
+                       init_std=cfg.init_std, learn_std=cfg.learn_std, obs_clip=cfg.obs_clip)
+
+
 class PPO:
     """PPO learner owning the actor-critic, its Adam optimiser and the rollout storage.
 
@@ -141,16 +148,7 @@ class PPO:
         self.cfg = cfg
         self.device = torch.device(device)
         self.generator = generator
-        self.policy = ActorCritic(
-            num_obs,
-            num_actions,
-            actor_hidden=cfg.actor_hidden,
-            critic_hidden=cfg.critic_hidden,
-            activation=cfg.activation,
-            init_std=cfg.init_std,
-            learn_std=cfg.learn_std,
-            obs_clip=cfg.obs_clip,
-        ).to(self.device)
+        self.policy = build_policy(cfg, num_obs, num_actions).to(self.device)
         self.learning_rate = cfg.learning_rate
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=cfg.learning_rate)
         self._actor_params = self.policy.actor_parameters()

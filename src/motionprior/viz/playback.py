@@ -88,7 +88,8 @@ class PolicySource:
     target: Path
 
     def __post_init__(self) -> None:
-        from motionprior.rl.training import build_library, load_policy
+        from motionprior.train.checkpoint import load_policy
+        from motionprior.train.data import build_library
 
         self.cfg, self._state, self.checkpoint = load_policy(self.target)
         self.library = build_library(self.cfg.motion)
@@ -99,9 +100,9 @@ class PolicySource:
         import torch
 
         from motionprior.env.imitation import ImitationEnv
-        from motionprior.eval.pose_error import pose_error_per_frame
-        from motionprior.rl.training import policy_from_checkpoint
+        from motionprior.motion.pose_error import pose_error_per_frame
         from motionprior.sim.kinematics import motion_qpos
+        from motionprior.train.checkpoint import policy_from_checkpoint
 
         lib = self.library
         # one-hot clip weights: every world tracks the chosen clip
@@ -111,7 +112,8 @@ class PolicySource:
                           start_at_zero=not random_start, episode_s=seconds + 1.0,
                           tracking=cfg.reward == "tracking")
         env = ImitationEnv(env_cfg, library, seed=seed)
-        act = policy_from_checkpoint(cfg, self._state, env.num_obs).act_inference
+        act = policy_from_checkpoint(cfg, self._state, env.num_obs, env.num_actions,
+                                     self.checkpoint).act_inference
 
         n = frame_count(seconds, fps)
         # video frame k shows the latest policy step at or before k / fps

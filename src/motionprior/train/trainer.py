@@ -7,67 +7,19 @@ discriminator update from the replay buffer and motion-library windows; weightin
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import time
-import typing
-from dataclasses import asdict, dataclass, field, replace
-from pathlib import Path
-from typing import Literal
+from dataclasses import replace
 
 import numpy as np
 import torch
-import yaml
 
-from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
-from motionprior.amp.weighting import WeightingConfig, make_weighting
-from motionprior.env.imitation import EnvConfig, ImitationEnv, data_windows
+from motionprior.amp.weighting import make_weighting
+from motionprior.env.imitation import ImitationEnv, data_windows
 from motionprior.motion.library import MotionLibrary
-from motionprior.rl.ppo import PPO, PPOConfig
-
-
-@dataclass
-class TrainConfig:
-    motion: str = "walk"
-    """Training clip: a built-in name (see `motionprior motion list`), a clip file, or a YAML
-    manifest of clips with weights."""
-    reward: Literal["amp", "tracking"] = "amp"
-    """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
-    against the time-synchronised reference: the Tracking baseline)."""
-    variant: Literal["amp", "hierarchical"] = "amp"
-    """Discriminators: 'amp' (one, on s_t, s_t+1) or 'hierarchical' (local + global window)."""
-    global_window: int = 10
-    """Hierarchical: states in the global discriminator's window (10 at 30 Hz ~ 0.33 s)."""
-    beta: float = 0.5
-    """Hierarchical: r_S = beta r_local + (1 - beta) r_global."""
-    num_steps: int = 16
-    """Rollout steps per world per iteration."""
-    max_samples: int = 2_000_000
-    """Stop after this many environment samples."""
-    max_minutes: float = 0.0
-    """Stop after this many wall-clock minutes (0: no limit)."""
-    eval_every: int = 50
-    """Iterations between pose-error evaluations (0: never)."""
-    eval_episodes: int = 8
-    """Episodes of each periodic evaluation."""
-    eval_seconds: float = 10.0
-    """Episode cap of each periodic evaluation (s)."""
-    checkpoint_every: int = 25
-    """Iterations between checkpoints (the last one is always written)."""
-    seed: int = 0
-    """Seed of every random generator."""
-    device: str = "cpu"
-    """Torch device of the networks."""
-    torch_threads: int = 0
-    """Torch intra-op threads (0: torch's default). Pass 1 when several runs share the cores:
-    then torch's pool fights MuJoCo's threads (6x slower measured on 2 loaded cores); alone
-    on 2 quiet cores the default was faster (10.1k vs 8.2k samples/s)."""
-    env: EnvConfig = field(default_factory=EnvConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
-    disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
-    weighting: WeightingConfig = field(default_factory=WeightingConfig)
+from motionprior.rl.ppo import PPO
+from motionprior.train.config import TrainConfig
 
 
 def style_inputs(cfg: TrainConfig) -> list[StyleInput]:
@@ -215,41 +167,3 @@ class Trainer:
         self.obs = state["obs"]
         self._ep_steps = state["ep_steps"]
         torch.set_rng_state(state["torch_rng"])
-
-
-def config_to_yaml(cfg: TrainConfig) -> str:
-    """The resolved config as YAML (saved beside each run and inside its checkpoints)."""
-    return yaml.safe_dump(json.loads(json.dumps(asdict(cfg), default=str)), sort_keys=False)
-
-
-def config_from_yaml(text: str) -> TrainConfig:
-    """Inverse of `config_to_yaml`."""
-    return from_dict(TrainConfig, yaml.safe_load(text))
-
-
-def from_dict(cls, data: dict):
-    """Build a (nested) dataclass from plain data; lists become tuples where typed so."""
-    hints = typing.get_type_hints(cls)
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name not in data:
-            continue
-        v, hint = data[f.name], hints[f.name]
-        if dataclasses.is_dataclass(hint):
-            v = from_dict(hint, v)
-        elif isinstance(v, list):
-            v = tuple(v)
-        kwargs[f.name] = v
-    return cls(**kwargs)
-
-
-def save_checkpoint(path: Path, payload: dict) -> None:
-    """Atomic: write a temp file beside the target, then rename over it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(payload, tmp)
-    tmp.replace(path)
-
-
-def load_checkpoint(path: Path) -> dict:
-    return torch.load(path, map_location="cpu", weights_only=True)

@@ -1,0 +1,202 @@
+"""Training configuration: the dataclasses, their strict YAML form, presets and overrides.
+
+Strict: a key the dataclass does not know, or a value of the wrong type, is an `InputFileError`
+naming the file and the key (with the closest known key), never a silent default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import json
+import math
+import types
+import typing
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from motionprior.amp.discriminator import DiscriminatorConfig
+from motionprior.amp.weighting import WeightingConfig
+from motionprior.env.imitation import EnvConfig
+from motionprior.errors import InputFileError
+from motionprior.rl.ppo import PPOConfig
+
+
+class ConfigError(InputFileError):
+    """A config file (or an override) has an unknown key or a value of the wrong type."""
+
+
+@dataclass
+class TrainConfig:
+    motion: str = "walk"
+    """Training clip: a built-in name (see `motionprior motion list`), a clip file, or a YAML
+    manifest of clips with weights."""
+    reward: Literal["amp", "tracking"] = "amp"
+    """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
+    against the time-synchronised reference: the Tracking baseline)."""
+    variant: Literal["amp", "hierarchical"] = "amp"
+    """Discriminators: 'amp' (one, on s_t, s_t+1) or 'hierarchical' (local + global window)."""
+    global_window: int = 10
+    """Hierarchical: states in the global discriminator's window (10 at 30 Hz ~ 0.33 s)."""
+    beta: float = 0.5
+    """Hierarchical: r_S = beta r_local + (1 - beta) r_global."""
+    num_steps: int = 16
+    """Rollout steps per world per iteration."""
+    max_samples: int = 2_000_000
+    """Stop after this many environment samples."""
+    max_minutes: float = 0.0
+    """Stop after this many wall-clock minutes (0: no limit)."""
+    eval_every: int = 50
+    """Iterations between pose-error evaluations (0: never)."""
+    eval_episodes: int = 8
+    """Episodes of each periodic evaluation."""
+    eval_seconds: float = 10.0
+    """Episode cap of each periodic evaluation (s)."""
+    eval_seed: int = 100
+    """Seed of the periodic evaluations' start times (they choose best.pt). `motionprior eval`
+    defaults to seed 1234, so a final evaluation never reuses the selection episodes."""
+    checkpoint_every: int = 25
+    """Iterations between checkpoints (the last one is always written)."""
+    seed: int = 0
+    """Seed of every random generator."""
+    device: str = "cpu"
+    """Torch device of the networks."""
+    torch_threads: int = 0
+    """Torch intra-op threads (0: torch's default). Pass 1 when several runs share the cores:
+    then torch's pool fights MuJoCo's threads (6x slower measured on 2 loaded cores); alone
+    on 2 quiet cores the default was faster (10.1k vs 8.2k samples/s)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
+    weighting: WeightingConfig = field(default_factory=WeightingConfig)
+
+
+
+def config_to_yaml(cfg: TrainConfig) -> str:
+    """The resolved config as YAML (saved beside each run and inside its checkpoints)."""
+    return yaml.safe_dump(json.loads(json.dumps(asdict(cfg), default=str)), sort_keys=False)
+
+
+def config_from_yaml(text: str, source: str | Path = "<config>") -> TrainConfig:
+    """Inverse of `config_to_yaml`; `source` names the file in errors."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(source, f"invalid YAML ({e.__class__.__name__})") from None
+    return from_dict(TrainConfig, data, source)
+
+
+def read_config(path: Path) -> TrainConfig:
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(path, "file not found") from None
+    except (UnicodeDecodeError, IsADirectoryError):
+        raise ConfigError(path, "not a text file") from None
+    return config_from_yaml(text, path)
+
+
+def from_dict(cls: type, data: Any, source: str | Path, prefix: str = ""):
+    """Build a (nested) dataclass from plain data, strictly: unknown keys and wrong types are
+    errors; keys that are absent keep their defaults."""
+    where = prefix.rstrip(".") or "the config"
+    if not isinstance(data, dict):
+        raise ConfigError(source, f"{where} must be a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    kwargs = {}
+    for key, value in data.items():
+        if key not in names:
+            close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.5)
+            hint = f" (did you mean {prefix}{close[0]}?)" if close else ""
+            raise ConfigError(source, f"unknown key {prefix}{key}{hint}")
+        kwargs[key] = _coerce(hints[key], value, source, prefix + key)
+    try:
+        return cls(**kwargs)
+    except ValueError as e:  # a dataclass's own __post_init__ checks
+        raise ConfigError(source, f"{where}: {e}") from None
+
+
+def _coerce(hint: Any, v: Any, source: str | Path, key: str) -> Any:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if dataclasses.is_dataclass(hint):
+        return from_dict(hint, v, source, key + ".")
+    if origin in (typing.Union, types.UnionType):
+        if v is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) == 1:
+            return _coerce(inner[0], v, source, key)
+    if origin is Literal:
+        if v not in args:
+            choices = ", ".join(repr(a) for a in args)
+            raise ConfigError(source, f"{key} is {v!r}; expected one of {choices}")
+        return v
+    if origin is tuple:
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(source, f"{key} must be a list, got {type(v).__name__}")
+        item = args[0]
+        return tuple(_coerce(item, x, source, f"{key}[{i}]") for i, x in enumerate(v))
+    if hint is bool:
+        if not isinstance(v, bool):
+            raise ConfigError(source, f"{key} must be true or false, got {v!r}")
+        return v
+    if hint is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ConfigError(source, f"{key} must be an integer, got {v!r}")
+        return v
+    if hint is float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(source, f"{key} must be a finite number, got {v!r}")
+        return float(v)
+    if hint is str:
+        if not isinstance(v, str):
+            raise ConfigError(source, f"{key} must be a string, got {v!r}")
+        return v
+    if hint is Path:
+        if not isinstance(v, str):
+            raise ConfigError(source, f"{key} must be a path string, got {v!r}")
+        return Path(v)
+    raise ConfigError(source, f"{key}: unsupported config type {hint!r}")
+
+
+def apply_overrides(cfg: TrainConfig, overrides: tuple[str, ...]) -> tuple[TrainConfig, dict]:
+    """`field.sub=value` overrides (values parsed as YAML) -> (new config, {field: value})."""
+    data = json.loads(json.dumps(asdict(cfg), default=str))
+    changed: dict[str, Any] = {}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ConfigError("--override", f"{item!r} is not FIELD=VALUE")
+        key = key.replace("-", "_")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError("--override", f"{item!r}: value is not valid YAML") from None
+        node, parts = data, key.split(".")
+        for p in parts[:-1]:
+            if not isinstance(node.get(p), dict):
+                raise ConfigError("--override", f"unknown key {key}")
+            node = node[p]
+        if parts[-1] not in node:
+            close = difflib.get_close_matches(parts[-1], list(node), n=1, cutoff=0.5)
+            hint = f" (did you mean {'.'.join(parts[:-1] + close[:1])}?)" if close else ""
+            raise ConfigError("--override", f"unknown key {key}{hint}")
+        node[parts[-1]] = value
+        changed[key] = value
+    return from_dict(TrainConfig, data, "--override"), changed
+
+
+def config_diff(a: TrainConfig, b: TrainConfig) -> dict[str, tuple[Any, Any]]:
+    """{dotted field: (a value, b value)} for every field that differs."""
+    def flat(d: dict, prefix: str = "") -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+
+    fa, fb = (flat(json.loads(json.dumps(asdict(c), default=str))) for c in (a, b))
+    return {k: (fa.get(k), fb.get(k)) for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)}

@@ -1,0 +1,138 @@
+"""Running a training job: run folder, logs, progress bar, periodic evaluation, checkpoints,
+provenance, exact resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+from motionprior.errors import InputFileError
+from motionprior.train.checkpoint import export_policy, load_checkpoint, save_checkpoint
+from motionprior.train.config import (
+    ConfigError,
+    TrainConfig,
+    config_diff,
+    config_to_yaml,
+    read_config,
+)
+from motionprior.train.data import build_library
+from motionprior.train.evaluation import evaluate_trainer
+from motionprior.train.provenance import close_segment, new_segment, write_provenance
+from motionprior.train.trainer import Trainer
+
+
+def _progress(enabled: bool):
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(TextColumn("[bold]train"), BarColumn(), TextColumn("{task.completed:,.0f}/"
+                    "{task.total:,.0f} samples"), TextColumn("{task.fields[info]}"),
+                    TimeElapsedColumn(), TimeRemainingColumn(), disable=not enabled)
+
+
+def selection_score(ev: dict) -> float:
+    """Falls first, then DTW error: a policy that falls at once has a short, deceptively low
+    pose error."""
+    return 10.0 * ev["fall_rate"] + ev["dtw_pose_error_m"]
+
+
+def _cut_metrics(path: Path, iteration: int) -> None:
+    """Drop logged iterations past the checkpoint a resume starts from (they are redone)."""
+    if not path.exists():
+        return
+    keep = [line for line in path.read_text().splitlines()
+            if line.strip() and json.loads(line)["iteration"] <= iteration]
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("".join(line + "\n" for line in keep))
+    tmp.replace(path)
+
+
+def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = True,
+                 overrides: dict | None = None) -> int:
+    """Train into `out`. With `resume`, continue from `out/last.pt` with the config recorded
+    in the run folder; `cfg` must then equal it, except for the `overrides` asked for (they
+    are recorded in the new provenance segment with the iteration where they took effect)."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    library = build_library(cfg.motion)
+    try:  # a config the trainer refuses (e.g. adaptive weighting without a task) is bad input
+        trainer = Trainer(cfg, library)
+    except ValueError as e:
+        raise ConfigError(out / "config.yaml" if resume else "the config", str(e)) from None
+    out.mkdir(parents=True, exist_ok=True)
+    if resume:
+        state = load_checkpoint(out / "last.pt")
+        recorded = read_config(out / "config.yaml")
+        changed = sorted(config_diff(recorded, cfg))
+        if sorted(overrides or {}) != changed:
+            raise InputFileError(out / "config.yaml", f"resume changes {', '.join(changed)} "
+                                 "without --override" if changed else "resume overrides "
+                                 "name fields that do not change")
+        trainer.load_state_dict(state["trainer"])
+        best = float(state.get("best", math.inf))
+        elapsed0 = float(state.get("elapsed", 0.0))
+        segments = list((state.get("provenance") or {}).get("segments", []))
+        _cut_metrics(out / "metrics.jsonl", trainer.iteration)
+        best_file = out / "best.pt"
+        if best_file.exists() and load_checkpoint(best_file)["trainer"]["iteration"] > \
+                trainer.iteration:
+            best_file.unlink()  # from the discarded stretch after the checkpoint: redone
+    else:
+        best, elapsed0, segments = math.inf, 0.0, []
+    (out / "config.yaml").write_text(config_to_yaml(cfg))
+    segment = new_segment(trainer.iteration, trainer.samples, overrides)
+    start = time.time()
+
+    def provenance() -> dict:
+        return {"segments": [*segments, close_segment(segment, trainer.iteration,
+                                                      trainer.samples, time.time() - start)]}
+
+    def save(path: Path) -> None:
+        prov = provenance()
+        save_checkpoint(path, {"format": "motionprior-checkpoint", "version": 2,
+                               "config": config_to_yaml(cfg), "trainer": trainer.state_dict(),
+                               "best": best, "elapsed": elapsed0 + time.time() - start,
+                               "provenance": prov})
+        write_provenance(out / "provenance.json", prov["segments"])
+
+    write_provenance(out / "provenance.json", provenance()["segments"])
+    writer = SummaryWriter(str(out / "tb"))
+    with (out / "metrics.jsonl").open("a") as log, _progress(progress) as bar:
+        task = bar.add_task("train", total=cfg.max_samples, completed=trainer.samples, info="")
+        while trainer.samples < cfg.max_samples:
+            if cfg.max_minutes and elapsed0 + time.time() - start > 60 * cfg.max_minutes:
+                break
+            m = trainer.iterate()
+            m["wall_s"] = elapsed0 + time.time() - start
+            it = trainer.iteration
+            if cfg.eval_every and it % cfg.eval_every == 0:
+                ev = evaluate_trainer(trainer)
+                m.update({f"eval/{k}": v for k, v in ev.items() if isinstance(v, float)})
+                score = selection_score(ev)
+                if score < best:
+                    best = score
+                    save(out / "best.pt")
+            log.write(json.dumps(m) + "\n")
+            log.flush()
+            for k, v in m.items():
+                if isinstance(v, (int, float)) and math.isfinite(v):
+                    writer.add_scalar(k, v, trainer.samples)
+            if it % cfg.checkpoint_every == 0:
+                save(out / "last.pt")
+            bar.update(task, completed=trainer.samples, info=(
+                f"{m['sps/total']:,.0f} sps  ep {m['episode_length']:.0f}  "
+                f"r_S {m['reward/style']:.2f}"))
+    save(out / "last.pt")
+    writer.close()
+    # the slim deployable policy: the best checkpoint when evaluations chose one
+    export_policy(out / "best.pt" if (out / "best.pt").exists() else out / "last.pt",
+                  out / "policy.pt")
+    print(f"run folder: {out}  samples: {trainer.samples:,}  iterations: {trainer.iteration}")
+    return 0
