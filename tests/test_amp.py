@@ -93,9 +93,6 @@ def test_replay_state_round_trip():
         b.insert(_rows(20, 22))
     g1, g2 = torch.Generator().manual_seed(3), torch.Generator().manual_seed(3)
     assert torch.equal(buf.sample(50, g1), other.sample(50, g2))
-    empty = ReplayBuffer(dim=2, capacity=5)
-    empty.load_state_dict(buf.state_dict(include_data=False))
-    assert len(empty) == 0
     with pytest.raises(ValueError):
         ReplayBuffer(dim=2, capacity=6).load_state_dict(buf.state_dict())
 

@@ -13,7 +13,6 @@ import torch
 from motionprior.characters import humanoid28 as H
 from motionprior.env import features as F
 from motionprior.env.imitation import (
-    STATE_DIM,
     EnvConfig,
     ImitationEnv,
     reference_state,
@@ -66,7 +65,7 @@ def test_reset_and_step_shapes_and_dtypes(library):
     assert obs.shape == (5, env.num_obs) and obs.dtype == torch.float32
     assert rew.shape == (5,) and rew.dtype == torch.float32
     assert term.dtype == trunc.dtype == torch.bool and term.shape == trunc.shape == (5,)
-    assert info["window"].shape == (5, 3, STATE_DIM) and info["window"].dtype == torch.float32
+    assert info["window"].shape == (5, 3, F.LAYOUT.dim) and info["window"].dtype == torch.float32
     assert info["final_obs"].shape == obs.shape
     assert info["valid"].dtype == torch.bool and info["valid"].shape == (5,)
     assert info["tracking_reward"].shape == (5,)

@@ -11,12 +11,10 @@ import torch
 from motionprior.amp.inputs import hierarchical, plain_amp
 from motionprior.env import features as F
 from motionprior.env.imitation import (
-    STATE_DIM,
     EnvConfig,
     ImitationEnv,
     data_windows,
     reference_state,
-    state_to_vec,
 )
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary
@@ -99,32 +97,34 @@ def test_played_clip_has_the_reference_features(library, walk):
     assert ref["root_pos"][beyond, 0].min() > walk.root_pos[:, 0].max()
 
 
-def test_library_state_at_frames_is_fk_and_reference_state_between_them(library, walk):
-    # At frame times the library's blended body positions are FK of the frame, so the
-    # simulator agrees with library.state itself, the wrap (t = k * duration) included.
-    frames = np.concatenate([np.arange(walk.num_frames) / walk.fps,
-                             walk.duration + np.arange(walk.num_frames) / walk.fps])
+def test_reference_bodies_are_fk_of_the_blended_pose_only(library, walk):
+    # The library blends poses, never body positions: the one reference path is FK of the
+    # blended pose. At frame times it is the clip's own FK (the wrap, t = k * duration, and
+    # its cycle offset included), and the simulator agrees with it.
+    n = walk.num_frames - 1  # a loop's last frame is the next cycle's frame 0
+    frames = np.concatenate([np.arange(n) / walk.fps, walk.duration + np.arange(n) / walk.fps])
     clips = np.zeros(len(frames), dtype=np.int64)
-    s = library.state(clips, frames)
+    assert "body_pos" not in library.state(clips, frames)
+    s = reference_state(library, clips, frames)
+    np.testing.assert_allclose(s["body_pos"][:n], walk.body_pos[:n], atol=1e-6)
+    np.testing.assert_allclose(s["body_pos"][n:], walk.body_pos[:n] + walk.cycle_offset,
+                               atol=1e-6)
     env = _env(library, len(frames))
     diff = _max_diff(_play(env, s), F.KinState.from_motion_state(s))
     assert max(diff.values()) <= TOL, diff
-    # Between frames a linear blend of body positions is no pose of the character; the
-    # reference path (reference_state) uses FK of the interpolated pose instead.
+    # Between frames a linear blend of body positions would be no pose of the character
     mid = (np.arange(walk.num_frames - 1) + 0.5) / walk.fps
-    blended = library.state(np.zeros(len(mid), dtype=np.int64), mid)
-    fk = reference_state(library, np.zeros(len(mid), dtype=np.int64), mid)
-    assert np.abs(blended["body_pos"] - fk["body_pos"]).max() > 1e-4
-    for k in ("root_pos", "root_quat", "joint_pos", "joint_vel"):
-        np.testing.assert_array_equal(blended[k], fk[k])
+    fk = reference_state(library, np.zeros(len(mid), dtype=np.int64), mid)["body_pos"]
+    blended = 0.5 * (walk.body_pos[:-1] + walk.body_pos[1:])
+    assert np.abs(blended - fk).max() > 1e-4
 
 
 def _sim_windows(env: ImitationEnv, library, end_times: np.ndarray, h: int, dt: float):
-    """(n, h, STATE_DIM) windows of simulator-played reference states ending at end_times."""
+    """(n, h, F.LAYOUT.dim) windows of simulator-played reference states ending at end_times."""
     past = end_times[:, None] - dt * np.arange(h - 1, -1, -1)[None, :]
     ref = reference_state(library, np.zeros(past.size, dtype=np.int64), past.reshape(-1))
-    sim = state_to_vec(_play(env, ref)).reshape(len(end_times), h, STATE_DIM)
-    return sim, state_to_vec(F.KinState.from_motion_state(ref)).reshape(sim.shape)
+    sim = F.LAYOUT.pack(_play(env, ref)).reshape(len(end_times), h, F.LAYOUT.dim)
+    return sim, F.LAYOUT.pack(F.KinState.from_motion_state(ref)).reshape(sim.shape)
 
 
 def test_windows_across_the_wrap_match(library, walk):
@@ -136,7 +136,7 @@ def test_windows_across_the_wrap_match(library, walk):
                      0.37, 1.9 * d])
     env = _env(library, len(ends) * h)
     sim, ref = _sim_windows(env, library, ends, h, dt)
-    assert sim.shape == (len(ends), h, STATE_DIM)
+    assert sim.shape == (len(ends), h, F.LAYOUT.dim)
     for inp in plain_amp() + hierarchical(window=h):
         a, b = inp(sim), inp(ref)
         assert a.shape == (len(ends), inp.dim())
@@ -149,7 +149,7 @@ def test_data_windows_are_reference_states_back_in_time(walk):
     ends = np.array([0.05, d - 0.01, 0.5 * d, 0.0])  # first two cross the wrap backwards
     lib = FixedTimesLibrary([walk], ends)
     win = data_windows(lib, len(ends), h, dt, torch.Generator().manual_seed(0))
-    assert win.shape == (len(ends), h, STATE_DIM) and win.dtype == torch.float32
+    assert win.shape == (len(ends), h, F.LAYOUT.dim) and win.dtype == torch.float32
     env = _env(lib, len(ends) * h)
     sim, ref = _sim_windows(env, lib, ends, h, dt)
     assert (win - ref).abs().max() <= TOL
@@ -164,11 +164,11 @@ def test_env_history_at_reference_resets_is_the_reference_past(walk):
     lib = FixedTimesLibrary([walk], [0.1, 0.5 * d, d - 0.02, 0.0])  # 0.1 and 0: past < 0
     env = ImitationEnv(EnvConfig(num_envs=8, nthread=1, rsi_prob=1.0, history=h), lib)
     env.reset()
-    now = state_to_vec(env.sim_state())
+    now = F.LAYOUT.pack(env.sim_state())
     assert (env.history[:, -1] - now).abs().max() == 0
     past = env.ref_time0[:, None] - env.dt * np.arange(h - 1, -1, -1)[None, :]
     ref = reference_state(lib, np.repeat(env.ref_clip, h), past.reshape(-1))
-    expect = state_to_vec(F.KinState.from_motion_state(ref)).reshape(8, h, STATE_DIM)
+    expect = F.LAYOUT.pack(F.KinState.from_motion_state(ref)).reshape(8, h, F.LAYOUT.dim)
     assert (env.history - expect).abs().max() <= TOL
     # the first step's window continues it: the oldest state drops out
     _, _, term, trunc, info = env.step(hold_actions(env))
@@ -180,5 +180,5 @@ def test_env_history_at_reference_resets_is_the_reference_past(walk):
 def test_env_history_at_default_resets_repeats_the_current_state(library):
     env = ImitationEnv(EnvConfig(num_envs=6, nthread=1, rsi_prob=0.0, history=10), library)
     env.reset()
-    now = state_to_vec(env.sim_state())
+    now = F.LAYOUT.pack(env.sim_state())
     assert torch.equal(env.history, now[:, None, :].expand(-1, 10, -1))

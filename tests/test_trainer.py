@@ -134,18 +134,32 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     state = torch.load(run / "last.pt", weights_only=True)
     assert state["trainer"]["samples"] == 2048
 
-    cfg_text = (run / "config.yaml").read_text().replace("max_samples: 2048",
-                                                         "max_samples: 4096")
-    (run / "config.yaml").write_text(cfg_text)
+    # a resume continues the recorded config: a hand edit is refused, an override recorded
+    original = (run / "config.yaml").read_text()
+    (run / "config.yaml").write_text(original.replace("max_samples: 2048", "max_samples: 4096"))
     p = _run(["train", "--resume", str(run), "--no-progress"], tmp_path)
+    assert p.returncode == 2 and "max_samples" in p.stderr and "--override" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr
+    (run / "config.yaml").write_text(original)
+    p = _run(["train", "--resume", str(run), "--no-progress", "--max-samples", "4096"],
+             tmp_path)
+    assert p.returncode == 2 and "--override" in p.stderr
+    p = _run(["train", "--resume", str(run), "--no-progress", "--override",
+              "max_samples=4096"], tmp_path)
     assert p.returncode == 0, p.stderr
     assert torch.load(run / "last.pt", weights_only=True)["trainer"]["samples"] == 4096
+    segments = json.loads((run / "provenance.json").read_text())["segments"]
+    assert [(s["start_iteration"], s["end_iteration"]) for s in segments] == [(0, 4), (4, 8)]
+    assert segments[0]["overrides"] == {} and segments[1]["overrides"] == {"max_samples": 4096}
+    assert "max_samples: 4096" in (run / "config.yaml").read_text()
 
     p = _run(["eval", str(run), "--episodes", "2", "--seconds", "1"], tmp_path)
     assert p.returncode == 0, p.stderr
     assert "dtw_pose_error_m" in p.stdout
     result = json.loads(next(run.glob("*_eval.json")).read_text())
-    assert result["episodes"] == 2 and 0.0 <= result["fall_rate"] <= 1.0
+    assert result["episodes"] == 2 and result["eval_seed"] == 1234
+    assert result["selection_seed"] == 100 and result["iteration"] == 8
+    assert result["provenance"]["segments"][1]["overrides"] == {"max_samples": 4096}
 
     # the slim export evaluates to the same numbers as the full checkpoint
     export_policy(run / "last.pt", tmp_path / "slim" / "policy.pt")

@@ -82,8 +82,6 @@ def test_combine_uses_current_alpha():
     a = w.alpha
     assert a > 0.5
     assert torch.allclose(w.combine(r_g, r_s), (1 - a) * 2.0 * r_g + a * 4.0 * r_s)
-    with pytest.raises(ValueError, match="task reward"):
-        w.combine(None, r_s)
 
 
 def test_fixed_rule_is_unchanged_by_updates():
@@ -105,8 +103,10 @@ def test_make_weighting_builds_each_rule_and_refuses_without_task():
     w = make_weighting(cfg, has_task=True)
     assert isinstance(w.step, AdaptiveStep) and w.step.eta == 0.2
     w.update(1.0, 0.0)
+    assert w.alpha == pytest.approx(0.7)  # L_S - L_G = 1: the full step eta toward style
     w.update(0.0, 1.0)
-    assert w.alpha >= 0.3
+    # EMA (0.9): L_G = 0.1, L_S = 0.9, so alpha moves on by 0.2 * 0.8 / 1.0
+    assert w.alpha == pytest.approx(0.86)
     assert isinstance(make_weighting(WeightingConfig(rule="ratio"), True).step, RatioStep)
     assert isinstance(make_weighting(WeightingConfig(), True), FixedWeighting)
     for rule in ("adaptive", "ratio"):

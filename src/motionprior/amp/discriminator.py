@@ -1,8 +1,9 @@
 """AMP discriminator: an MLP scoring transitions as motion-capture-like (data) or policy-made.
 
-The env builds the discriminator input (e.g. concat(phi(s_t), phi(s_t+1)) or a k-step window);
-this module only sees (B, D_in) tensors. Losses, gradient penalty and style reward are pure
-functions so that they can be tested on hand values.
+Its inputs are built by `amp.inputs.StyleInput`s from packed state windows (e.g.
+concat(phi(s_t), phi(s_t+1)) or a k-step window); this module only sees (B, D_in) tensors.
+Losses, gradient penalty and style reward are pure functions so that they can be tested on
+hand values.
 """
 
 from __future__ import annotations
@@ -40,8 +41,9 @@ class DiscriminatorConfig:
     lr: float = 1e-4
     """Adam learning rate of the discriminator."""
     reward_scale: float = 2.0
-    """Multiplier on the style reward (IsaacGymEnvs uses 2.0 with bce). The adaptive/ratio
-    weighting rules clip mean rewards to [0, 1] when they compute L_S."""
+    """Multiplier on the style reward (IsaacGymEnvs uses 2.0 with bce). The bce reward is
+    unbounded above (-log(1e-4) x 2 ~ 18 at most); the adaptive/ratio weighting rules clip mean
+    rewards to [0, 1] when they compute L_S."""
     normalize_inputs: bool = True
     """Standardise inputs with a running mean/std of the data and policy samples.
     The statistics move on every discriminator step, never when computing rewards."""

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 import torch
 
 from motionprior.env import features as F
-from motionprior.env.imitation import STATE_DIM, vec_to_state
 
 
 @dataclass(frozen=True)
@@ -23,22 +22,25 @@ class StyleInput:
     features: Callable[[F.KinState], torch.Tensor]
     window: int  # number of consecutive states
     weight: float  # share of r_S
+    layout: F.StateLayout = F.LAYOUT
 
     def __call__(self, windows: torch.Tensor) -> torch.Tensor:
-        """(B, H, STATE_DIM) state windows -> (B, window * feature_dim) inputs (last states)."""
+        """(B, H, layout.dim) state windows -> (B, window * feature_dim) inputs, from the
+        window's last `window` states."""
         w = windows[:, -self.window:]
         b = w.shape[0]
-        return self.features(vec_to_state(w.reshape(-1, STATE_DIM))).reshape(b, -1)
+        return self.features(self.layout.unpack(w)).reshape(b, -1)
 
     def dim(self) -> int:
-        return self(torch.zeros(1, self.window, STATE_DIM)).shape[1]
+        return self.window * F.feature_dim(self.features, self.layout)
 
 
-def plain_amp() -> list[StyleInput]:
-    return [StyleInput("amp", F.amp_features, 2, 1.0)]
+def plain_amp(layout: F.StateLayout = F.LAYOUT) -> list[StyleInput]:
+    return [StyleInput("amp", F.amp_features, 2, 1.0, layout)]
 
 
-def hierarchical(window: int = 10, beta: float = 0.5) -> list[StyleInput]:
+def hierarchical(window: int = 10, beta: float = 0.5,
+                 layout: F.StateLayout = F.LAYOUT) -> list[StyleInput]:
     """r_S = beta r_L + (1 - beta) r_H."""
-    return [StyleInput("local", F.local_features, 2, beta),
-            StyleInput("global", F.global_features, window, 1.0 - beta)]
+    return [StyleInput("local", F.local_features, 2, beta, layout),
+            StyleInput("global", F.global_features, window, 1.0 - beta, layout)]

@@ -139,12 +139,12 @@ class AdversarialPrior:
                     sums[key] = sums.get(key, 0.0) + v
         return {k: v / max(num_steps, 1) for k, v in sums.items()}
 
-    def state_dict(self, include_replay: bool = True) -> dict:
+    def state_dict(self) -> dict:
         return {
             t.name: {
                 "disc": t.disc.state_dict(),
                 "optimizer": t.optimizer.state_dict(),
-                "replay": t.replay.state_dict(include_data=include_replay),
+                "replay": t.replay.state_dict(),
             }
             for t in self.terms
         }

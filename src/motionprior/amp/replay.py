@@ -52,12 +52,10 @@ class ReplayBuffer:
         idx = torch.randint(self._count, (n,), generator=generator, device=gen_device)
         return self._data[idx.to(self.device)]
 
-    def state_dict(self, include_data: bool = True) -> dict:
-        """Pointer, count and (by default) the filled rows; without data a load starts empty."""
-        state: dict = {"ptr": self._ptr, "count": self._count, "capacity": self.capacity}
-        if include_data:
-            state["data"] = self._data[: self._count].clone()
-        return state
+    def state_dict(self) -> dict:
+        """Pointer, count and the filled rows."""
+        return {"ptr": self._ptr, "count": self._count, "capacity": self.capacity,
+                "data": self._data[: self._count].clone()}
 
     def load_state_dict(self, state: dict) -> None:
         if state["capacity"] != self.capacity:
@@ -65,9 +63,6 @@ class ReplayBuffer:
                 f"replay capacity mismatch: checkpoint {state['capacity']}, buffer {self.capacity}"
             )
         self._data.zero_()
-        if "data" not in state:
-            self._ptr = self._count = 0
-            return
         data = state["data"]
         self._data[: data.shape[0]] = data.to(self._data)
         self._ptr, self._count = int(state["ptr"]), int(state["count"])

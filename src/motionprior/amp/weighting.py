@@ -1,8 +1,9 @@
 """How the task reward r_G and style reward r_S mix into the PPO reward.
 
 Every rule is a small object with the same interface (Weighting): combine per-step rewards, and
-update once per PPO iteration from the iteration's mean rewards. The adaptive rules assume both
-rewards lie in [0, 1] so that L = 1 - mean(r) measures the distance to each optimum.
+update once per PPO iteration from the iteration's mean rewards. The adaptive rules measure
+each objective by L = 1 - mean(r) with mean(r) clipped to [0, 1]: the task reward lies there, the
+style reward need not (bce x 2 reaches ~18), so L_S is 0 whenever mean(r_S) >= 1.
 """
 
 from __future__ import annotations
@@ -140,14 +141,11 @@ class AlphaWeighting:
         self.rule = "adaptive" if isinstance(step, AdaptiveStep) else "ratio"
 
     def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
-        if r_task is None:
-            raise ValueError(f"{self.rule} weighting needs a task reward")
+        # r_task is never None here: make_weighting refuses alpha rules without a task
         a = self.alpha
         return (1.0 - a) * self.w_task * r_task + a * self.w_style * r_style
 
     def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
-        if mean_r_task is None:
-            raise ValueError(f"{self.rule} weighting needs a task reward")
         self.losses.update(mean_r_task, mean_r_style)
         assert self.losses.l_task is not None and self.losses.l_style is not None
         proposed = self.step(self.alpha, self.losses.l_task, self.losses.l_style)

@@ -11,9 +11,9 @@ from typing import Annotated
 import tyro
 
 from motionprior.errors import InputFileError
-from motionprior.train.config import TrainConfig, apply_overrides, read_config
+from motionprior.train.config import TrainConfig
 from motionprior.train.presets import PRESETS, preset_config
-from motionprior.train.run import run_training
+from motionprior.train.run import resume_config, run_training
 
 
 def _split_preset(argv: list[str]) -> tuple[str, list[str]]:
@@ -92,9 +92,7 @@ def train_main(argv: list[str]) -> int:
                   f"field use --override FIELD=VALUE (got {' '.join(extra)})", file=sys.stderr)
             return 2
         try:
-            cfg, changed = apply_overrides(read_config(run / "config.yaml"), tuple(overrides))
-            if not (run / "last.pt").exists():
-                raise InputFileError(run, "no last.pt to resume from")
+            cfg, changed = resume_config(run, tuple(overrides))
             return run_training(cfg, run, resume=True, progress=progress, overrides=changed)
         except InputFileError as e:
             print(f"error: {e}", file=sys.stderr)

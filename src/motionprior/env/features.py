@@ -7,12 +7,12 @@ from it by the same code, so demo and policy samples can only differ by the moti
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import torch
 
-from motionprior.characters.humanoid28 import BODY_NAMES, KEY_BODIES
+from motionprior.characters.humanoid28 import BODY_NAMES, KEY_BODIES, NUM_DOF
 from motionprior.env import rotations as R
 
 KEY_BODY_IDS = tuple(BODY_NAMES.index(b) for b in KEY_BODIES)
@@ -40,26 +40,72 @@ class KinState:
                         t(s["body_pos"][:, list(KEY_BODY_IDS)]))
 
 
+@dataclass(frozen=True)
+class StateLayout:
+    """The packed state vector: a `KinState`'s fields in order, flattened. Sizes come from the
+    character (hinge count, key bodies); every producer and consumer of packed states (the env's
+    history windows, demo windows, discriminator inputs) goes through `pack` / `unpack`."""
+
+    num_dof: int = NUM_DOF
+    num_key: int = len(KEY_BODY_IDS)
+
+    @property
+    def sizes(self) -> dict[str, int]:
+        """Field name -> number of floats, in `KinState` order."""
+        per_field = {"root_pos": 3, "root_quat": 4, "root_lin_vel": 3, "root_ang_vel": 3,
+                     "joint_pos": self.num_dof, "joint_vel": self.num_dof,
+                     "key_pos": 3 * self.num_key}
+        return {f.name: per_field[f.name] for f in fields(KinState)}
+
+    @property
+    def dim(self) -> int:
+        return sum(self.sizes.values())
+
+    def slices(self) -> dict[str, slice]:
+        out, start = {}, 0
+        for name, size in self.sizes.items():
+            out[name] = slice(start, start + size)
+            start += size
+        return out
+
+    def pack(self, s: KinState) -> torch.Tensor:
+        """(N, dim) from a KinState of N states."""
+        n = s.root_pos.shape[0]
+        return torch.cat([getattr(s, name).reshape(n, -1) for name in self.sizes], dim=-1)
+
+    def unpack(self, v: torch.Tensor) -> KinState:
+        """Inverse of `pack`; (..., dim) inputs are flattened over their leading dims."""
+        v = v.reshape(-1, self.dim)
+        parts = {name: v[:, sl] for name, sl in self.slices().items()}
+        parts["key_pos"] = parts["key_pos"].reshape(v.shape[0], self.num_key, 3)
+        return KinState(**parts)
+
+
+LAYOUT = StateLayout()
+"""humanoid28's state layout."""
+
+
 def _heading_inv(state: KinState) -> torch.Tensor:
     return R.yaw_quat(-R.heading(state.root_quat))
 
 
-def global_features(state: KinState) -> torch.Tensor:
+def _root_parts(state: KinState) -> tuple[torch.Tensor, ...]:
     """Root height, root orientation without heading (tan-norm), root linear and angular
     velocity in the heading frame, key-body positions relative to the root in the heading
-    frame: 1 + 6 + 3 + 3 + 3K."""
+    frame: (1, 6, 3, 3, 3K) per state."""
     hinv = _heading_inv(state)
     n = state.root_pos.shape[0]
     local_rot = R.quat_mul(hinv, state.root_quat)
     key_rel = state.key_pos - state.root_pos[:, None, :]
     hk = hinv[:, None, :].expand(-1, key_rel.shape[1], -1)
-    return torch.cat([
-        state.root_pos[:, 2:3],
-        R.tan_norm(local_rot),
-        R.quat_rotate(hinv, state.root_lin_vel),
-        R.quat_rotate(hinv, state.root_ang_vel),
-        R.quat_rotate(hk, key_rel).reshape(n, -1),
-    ], dim=-1)
+    return (state.root_pos[:, 2:3], R.tan_norm(local_rot),
+            R.quat_rotate(hinv, state.root_lin_vel), R.quat_rotate(hinv, state.root_ang_vel),
+            R.quat_rotate(hk, key_rel).reshape(n, -1))
+
+
+def global_features(state: KinState) -> torch.Tensor:
+    """The root-level parts of `_root_parts`, concatenated: 1 + 6 + 3 + 3 + 3K."""
+    return torch.cat(_root_parts(state), dim=-1)
 
 
 def local_features(state: KinState) -> torch.Tensor:
@@ -77,6 +123,11 @@ def amp_features(state: KinState) -> torch.Tensor:
     """The AMP paper's Φ(s): root height, orientation, velocities (heading frame), joint
     angles and rates, key-body positions (heading frame): 1+6+3+3+28+28+3K. Also the policy
     observation."""
-    g = global_features(state)
-    k = 3 * state.key_pos.shape[1]
-    return torch.cat([g[:, :13], state.joint_pos, state.joint_vel, g[:, 13:13 + k]], dim=-1)
+    height, tilt, lin_vel, ang_vel, key = _root_parts(state)
+    return torch.cat([height, tilt, lin_vel, ang_vel, state.joint_pos, state.joint_vel, key],
+                     dim=-1)
+
+
+def feature_dim(features, layout: StateLayout = LAYOUT) -> int:
+    """Width of a feature function's output for states of `layout`."""
+    return features(layout.unpack(torch.zeros(1, layout.dim))).shape[-1]

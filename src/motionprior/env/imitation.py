@@ -3,10 +3,8 @@ AMP observes them. Torch tensors in and out; simulation behind the `Backend` bou
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 import torch
 
@@ -18,9 +16,15 @@ from motionprior.env.tasks import TaskConfig, make_task
 from motionprior.motion import quat as Q
 from motionprior.motion.library import MotionLibrary
 from motionprior.sim.backend import Backend, CpuBackend
-from motionprior.sim.kinematics import body_positions, motion_qpos, motion_qvel
-
-STATE_DIM = 3 + 4 + 3 + 3 + 28 + 28 + 3 * len(F.KEY_BODY_IDS)  # a flattened KinState
+from motionprior.sim.kinematics import (
+    ROOT_POS,
+    ROOT_QUAT,
+    motion_qpos,
+    motion_qvel,
+    pose_bodies,
+    split_qpos,
+    split_qvel,
+)
 
 
 @dataclass(frozen=True)
@@ -62,19 +66,6 @@ def _usable_cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
-def state_to_vec(s: F.KinState) -> torch.Tensor:
-    n = s.root_pos.shape[0]
-    return torch.cat([s.root_pos, s.root_quat, s.root_lin_vel, s.root_ang_vel, s.joint_pos,
-                      s.joint_vel, s.key_pos.reshape(n, -1)], dim=-1)
-
-
-def vec_to_state(v: torch.Tensor) -> F.KinState:
-    """Inverse of `state_to_vec`; works on (..., STATE_DIM) by flattening leading dims."""
-    v = v.reshape(-1, STATE_DIM)
-    return F.KinState(v[:, 0:3], v[:, 3:7], v[:, 7:10], v[:, 10:13], v[:, 13:41], v[:, 41:69],
-                      v[:, 69:].reshape(v.shape[0], -1, 3))
-
-
 class ImitationEnv:
     def __init__(self, cfg: EnvConfig, library: MotionLibrary, seed: int = 0,
                  device: str | torch.device = "cpu", backend: Backend | None = None):
@@ -98,8 +89,10 @@ class ImitationEnv:
         self.steps = torch.zeros(n, dtype=torch.long)
         self.ref_clip = np.zeros(n, dtype=np.int64)
         self.ref_time0 = np.zeros(n)
-        self.history = torch.zeros(n, cfg.history, STATE_DIM, device=self.device)
-        self.num_obs = 81 + self.task.obs_dim + (2 if cfg.tracking else 0)
+        self.layout = F.LAYOUT
+        self.history = torch.zeros(n, cfg.history, self.layout.dim, device=self.device)
+        self.num_obs = (F.feature_dim(F.amp_features, self.layout) + self.task.obs_dim
+                        + (2 if cfg.tracking else 0))
         self.num_actions = humanoid28.NUM_DOF
         self.bad_state_count = 0
         self._default_qpos = self.model.qpos0.copy()
@@ -107,12 +100,13 @@ class ImitationEnv:
     # ----- state -----------------------------------------------------------------------
     def sim_state(self) -> F.KinState:
         s = self.backend.state()
-        qpos = torch.from_numpy(s.qpos.astype(np.float32)).to(self.device)
-        qvel = torch.from_numpy(s.qvel.astype(np.float32)).to(self.device)
-        xpos = torch.from_numpy(s.xpos.astype(np.float32)).to(self.device)
-        quat = qpos[:, 3:7]
-        return F.KinState(qpos[:, :3], quat, qvel[:, :3], R.quat_rotate(quat, qvel[:, 3:6]),
-                          qpos[:, 7:], qvel[:, 6:], xpos[:, list(F.KEY_BODY_IDS)])
+        def t(x: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(x.astype(np.float32)).to(self.device)
+
+        root_pos, quat, joint_pos = (t(x) for x in split_qpos(s.qpos))
+        lin_vel, local_ang_vel, joint_vel = (t(x) for x in split_qvel(s.qvel))
+        return F.KinState(root_pos, quat, lin_vel, R.quat_rotate(quat, local_ang_vel),
+                          joint_pos, joint_vel, t(s.xpos)[:, list(F.KEY_BODY_IDS)])
 
     def reference_time(self) -> np.ndarray:
         return self.ref_time0 + self.steps.numpy() * self.dt
@@ -145,8 +139,8 @@ class ImitationEnv:
         qpos = np.tile(self._default_qpos, (len(ids), 1))
         qvel = np.zeros((len(ids), self.model.nv))
         # default-pose worlds start at the reference's ground position, facing its heading
-        qpos[:, :2] = s["root_pos"][:, :2]
-        qpos[:, 3:7] = Q.quat_from_axis_angle(np.array([0.0, 0.0, 1.0]),
+        qpos[:, ROOT_POS][:, :2] = s["root_pos"][:, :2]
+        qpos[:, ROOT_QUAT] = Q.quat_from_axis_angle(np.array([0.0, 0.0, 1.0]),
                                               Q.heading_angle(s["root_quat"]))
         qpos[rsi] = motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])[rsi]
         qvel[rsi] = motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
@@ -156,15 +150,16 @@ class ImitationEnv:
         self.steps[tid] = 0
         state = self.sim_state()
         self.task.reset(tid.to(self.device), state.root_quat, g)
-        now = state_to_vec(state)[tid]
+        now = self.layout.pack(state)[tid]
         hist = now[:, None, :].repeat(1, self.cfg.history, 1)
         if rsi.any() and self.cfg.history > 1:
             # reference worlds get the reference's past as their history window
             k = self.cfg.history
             past = (times[rsi, None] - self.dt * np.arange(k - 1, 0, -1)[None, :]).reshape(-1)
             ref = F.KinState.from_motion_state(
-                reference_state(lib, np.repeat(clips[rsi], k - 1), past, self.model), self.device)
-            hist[torch.as_tensor(rsi), :-1] = state_to_vec(ref).reshape(-1, k - 1, STATE_DIM)
+                reference_state(lib, np.repeat(clips[rsi], k - 1), past), self.device)
+            hist[torch.as_tensor(rsi), :-1] = self.layout.pack(ref).reshape(
+                -1, k - 1, self.layout.dim)
         self.history[tid] = hist
 
     def state_dict(self) -> dict[str, object]:
@@ -194,7 +189,7 @@ class ImitationEnv:
     def step(self, actions: torch.Tensor):
         """Returns (obs, task_reward, terminated, truncated, info). `info` holds the
         pre-reset observation (`final_obs`), the discriminator window ending at the new state
-        (`window`, (N, history, STATE_DIM)), `valid` (False for worlds with a bad state), the
+        (`window`, (N, history, layout.dim)), `valid` (False for worlds with a bad state), the
         tracking reward where enabled, and `bad_states` (count this step)."""
         self.backend.step(self.targets(actions))
         self.task.step(self.generator)
@@ -210,7 +205,7 @@ class ImitationEnv:
                                    np.zeros((len(ids), self.model.nv)))
         state = self.sim_state()
         bad = torch.as_tensor(bad_np, device=self.device)
-        vec = state_to_vec(state)
+        vec = self.layout.pack(state)
         self.history = torch.cat([self.history[:, 1:], vec[:, None, :]], dim=1)
         window = self.history.clone()
         obs = self._observation(state)
@@ -218,7 +213,7 @@ class ImitationEnv:
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
         if self.cfg.tracking:
-            ref = reference_state(self.library, self.ref_clip, self.reference_time(), self.model)
+            ref = reference_state(self.library, self.ref_clip, self.reference_time())
             info["tracking_reward"] = tracking_reward(
                 state, F.KinState.from_motion_state(ref, self.device))
         height = state.root_pos[:, 2]
@@ -245,34 +240,34 @@ class ImitationEnv:
         return obs, reward, terminated, truncated, info
 
 
-@functools.cache
-def _fk_model() -> mujoco.MjModel:
-    return humanoid28.build_model()
+def reference_state(library: MotionLibrary, clips: np.ndarray, times: np.ndarray
+                    ) -> dict[str, np.ndarray]:
+    """`library.state` with body positions by forward kinematics of the interpolated pose: the
+    one way a reference pose is made, wherever it is compared with or fed to the simulation.
 
-
-def reference_state(library: MotionLibrary, clips: np.ndarray, times: np.ndarray,
-                    model: mujoco.MjModel | None = None) -> dict[str, np.ndarray]:
-    """`library.state` with body positions by forward kinematics of the interpolated pose.
-
-    The library blends its frames' body positions linearly, which between frames is no pose
-    of the character (hands and feet cut their arcs: up to 3.5 mm on the walk); simulated
-    states are FK of their pose, so reference states must be too, or the discriminator could
-    tell demo from policy by that alone."""
+    Blending the frames' body positions instead would give no pose of the character between
+    frames (hands and feet cut their arcs: up to 3.5 mm on the walk); simulated states are FK
+    of their pose, so reference states must be too, or the discriminator could tell demo from
+    policy by that alone."""
     s = library.state(clips, times)
-    qpos = motion_qpos(s["root_pos"], s["root_quat"], s["joint_pos"])
-    s["body_pos"] = body_positions(model or _fk_model(), qpos)
+    s["body_pos"] = pose_bodies(s)
     return s
 
 
 def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
-                 generator: torch.Generator, device: torch.device | str = "cpu") -> torch.Tensor:
-    """(n, history, STATE_DIM) windows of reference states, the discriminator's data samples,
-    built by the same state layout and feature functions as the simulated windows."""
+                 generator: torch.Generator, device: torch.device | str = "cpu",
+                 layout: F.StateLayout = F.LAYOUT) -> torch.Tensor:
+    """(n, history, layout.dim) windows of reference states, the discriminator's data samples,
+    built by the same state layout and feature functions as the simulated windows.
+
+    A window ends at a uniform time of its clip; on a non-looping clip it must also start
+    inside the clip, so its end lies in [span, duration] (else windows freeze at the clip's
+    ends, where the library clamps time)."""
     clips = library.sample_clips(n, generator)
     span = dt * (history - 1)
-    times = library.sample_times(clips, generator) + np.where(
-        library.loops[clips], 0.0, np.minimum(span, library.durations[clips]))
+    lead = np.where(library.loops[clips], 0.0, np.minimum(span, library.durations[clips]))
+    times = library.sample_times(clips, generator, end_margin=lead) + lead
     past = times[:, None] - dt * np.arange(history - 1, -1, -1)[None, :]
     s = reference_state(library, np.repeat(clips, history), past.reshape(-1))
-    vec = state_to_vec(F.KinState.from_motion_state(s, device))
-    return vec.reshape(n, history, STATE_DIM)
+    vec = layout.pack(F.KinState.from_motion_state(s, device))
+    return vec.reshape(n, history, layout.dim)

@@ -11,18 +11,19 @@ from motionprior.env.imitation import EnvConfig, ImitationEnv
 from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
 from motionprior.motion.pose_error import dtw_pose_error, pose_error
+from motionprior.sim.kinematics import pose_bodies
 
 
 def rollout_bodies(env: ImitationEnv, act, seconds: float
                    ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float]:
     """Run every world once (its first episode, capped); returns per-world body positions
-    (T_i, 15, 3), whether each fell, each world's reference (clip, start time), and the mean
+    (T_i, bodies, 3), whether each fell, each world's reference (clip, start time), and the mean
     task reward over the episodes' steps."""
     n = env.num_envs
     cap = int(round(seconds / env.dt))
     obs = env.reset()
     clip0, time0 = env.ref_clip.copy(), env.ref_time0.copy()
-    frames = np.zeros((cap, n, 15, 3))
+    frames: np.ndarray | None = None
     length = np.full(n, cap)
     fell = np.zeros(n, dtype=bool)
     alive = np.ones(n, dtype=bool)
@@ -32,6 +33,8 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float
             obs, task_r, term, trunc, info = env.step(act(obs))
             reward_sum += float(task_r.cpu().numpy()[alive].sum())
             reward_count += int(alive.sum())
+            if frames is None:
+                frames = np.zeros((cap, *info["body_pos"].shape))
             frames[t] = info["body_pos"]
             ended = (term | trunc).cpu().numpy() & alive
             fell |= term.cpu().numpy() & alive
@@ -44,14 +47,14 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float
 
 
 def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarray:
-    return interpolate(ref, t0 + dt * np.arange(1, steps + 1))["body_pos"]
+    return pose_bodies(interpolate(ref, t0 + dt * np.arange(1, steps + 1)))
 
 
 def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
     """DTW against a reference shorter than the rollout: mean over consecutive rollout segments
     of the reference's length (a single clip cannot be warped onto several cycles)."""
     if len(sim) <= len(ref):
-        return dtw_pose_error(sim, ref[:max(len(sim), 2)] if len(sim) < 2 else ref)
+        return dtw_pose_error(sim, ref)
     segs = [sim[i:i + len(ref)] for i in range(0, len(sim) - len(ref) + 1, len(ref))]
     return float(np.mean([dtw_pose_error(s, ref) for s in segs]))
 

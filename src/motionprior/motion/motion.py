@@ -130,8 +130,10 @@ def frame_index(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def frame_arrays(motion: Motion) -> dict[str, np.ndarray]:
-    """Per-frame arrays that interpolation blends (body_pos only when FK is attached)."""
-    out = {
+    """Per-frame arrays that interpolation blends. Body positions are not among them: between
+    frames they come from FK of the blended pose (`sim.kinematics.pose_bodies`), never from
+    blending the frames' positions."""
+    return {
         "root_pos": motion.root_pos,
         "root_quat": motion.root_quat,
         "joint_pos": motion.joint_pos,
@@ -139,9 +141,6 @@ def frame_arrays(motion: Motion) -> dict[str, np.ndarray]:
         "root_ang_vel": motion.root_ang_vel,
         "joint_vel": motion.joint_vel,
     }
-    if motion.body_pos is not None:
-        out["body_pos"] = motion.body_pos
-    return out
 
 
 def blend_frames(arrays: dict[str, np.ndarray], f0: np.ndarray, f1: np.ndarray, a: np.ndarray,
@@ -155,12 +154,10 @@ def blend_frames(arrays: dict[str, np.ndarray], f0: np.ndarray, f1: np.ndarray, 
         w = a.reshape(a.shape + (1,) * (x.ndim - 1))
         out[key] = (1.0 - w) * x[f0] + w * x[f1]
     out["root_pos"] = out["root_pos"] + offset
-    if "body_pos" in out:
-        out["body_pos"] = out["body_pos"] + offset[:, None, :]
     return out
 
 
 def interpolate(motion: Motion, times: np.ndarray) -> dict[str, np.ndarray]:
-    """State of the clip at arbitrary times: root pos/quat (slerp), joints, velocities, bodies."""
+    """State of the clip at arbitrary times: root pos/quat (slerp), joints, velocities."""
     f0, f1, a, cycles = frame_index(motion, times)
     return blend_frames(frame_arrays(motion), f0, f1, a, cycles[:, None] * motion.cycle_offset)

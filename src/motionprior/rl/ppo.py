@@ -6,7 +6,7 @@ Call order per iteration::
         actions = ppo.act(obs)
         obs, rewards, terminated, truncated, final_obs = env.step(actions)
         ppo.process_env_step(rewards, terminated, truncated, final_obs)
-    # optional: overwrite ppo.storage.rewards here (e.g. add a style reward)
+    # rewards known only after the rollout: pass None above, then ppo.storage.set_rewards(r)
     ppo.compute_returns(obs)
     stats = ppo.update()
 
@@ -174,12 +174,13 @@ class PPO:
     @torch.no_grad()
     def process_env_step(
         self,
-        rewards: torch.Tensor,
+        rewards: torch.Tensor | None,
         terminated: torch.Tensor,
         truncated: torch.Tensor,
         final_obs: torch.Tensor | None,
     ) -> None:
-        """Store the transition started by ``act``.
+        """Store the transition started by ``act``. ``rewards`` None: the rollout's rewards
+        come later, all at once, through ``storage.set_rewards``.
 
         ``final_obs`` (N, num_obs) is the observation reached before an auto-reset; it is only
         used where ``truncated & ~terminated`` (time-outs), adding ``gamma * V(final_obs)`` as
@@ -189,11 +190,11 @@ class PPO:
         if self._pending is None:
             raise RuntimeError("process_env_step() called without act()")
         obs, actions, log_probs, values, mus = self._pending
-        rewards = self._tensor(rewards).reshape(-1)
+        rewards = None if rewards is None else self._tensor(rewards).reshape(-1)
         terminated = self._tensor(terminated, torch.bool).reshape(-1)
         truncated = self._tensor(truncated, torch.bool).reshape(-1)
         if final_obs is None:
-            bootstrap = torch.zeros_like(rewards)
+            bootstrap = torch.zeros_like(terminated, dtype=torch.float32)
         else:
             final_values = self.policy.value(self._tensor(final_obs))
             # where(), not a product: garbage rows of final_obs could give non-finite values.

@@ -10,10 +10,11 @@ import torch
 class RolloutStorage:
     """Preallocated ``(num_steps, num_envs, ...)`` tensors for one rollout.
 
-    ``rewards`` holds whatever reward the runner wrote; it may be overwritten after the rollout
-    (e.g. to add a style reward computed in one batch). The time-out bootstrap
-    ``gamma * V(final_obs)`` is kept in its own tensor ``bootstrap`` so such an overwrite does not
-    lose it. ``dones`` marks that an episode ended at step t (terminated or truncated): the
+    ``rewards`` is written per step by ``add``, or, when ``add`` got None (a reward that is only
+    known after the rollout, e.g. a style reward computed in one batch), once for the whole
+    rollout by ``set_rewards`` before ``compute_returns``. The time-out bootstrap
+    ``gamma * V(final_obs)`` is kept in its own tensor ``bootstrap``.
+    ``dones`` marks that an episode ended at step t (terminated or truncated): the
     return recursion stops there, and for truncations ``bootstrap`` supplies the missing tail.
     """
 
@@ -43,6 +44,7 @@ class RolloutStorage:
         self.returns = zeros()
         self.advantages = zeros()
         self.step = 0
+        self._missing_rewards = 0  # steps added without a reward, awaiting set_rewards
 
     @property
     def full(self) -> bool:
@@ -55,11 +57,12 @@ class RolloutStorage:
         log_probs: torch.Tensor,
         values: torch.Tensor,
         mus: torch.Tensor,
-        rewards: torch.Tensor,
+        rewards: torch.Tensor | None,
         bootstrap: torch.Tensor,
         dones: torch.Tensor,
     ) -> None:
-        """Write one transition for all envs at the current step."""
+        """Write one transition for all envs at the current step (rewards None: supplied later
+        by `set_rewards`)."""
         if self.step >= self.num_steps:
             raise RuntimeError("RolloutStorage is full; call clear() after the update")
         t = self.step
@@ -68,13 +71,24 @@ class RolloutStorage:
         self.log_probs[t].copy_(log_probs)
         self.values[t].copy_(values)
         self.mus[t].copy_(mus)
-        self.rewards[t].copy_(rewards)
+        if rewards is None:
+            self._missing_rewards += 1
+        else:
+            self.rewards[t].copy_(rewards)
         self.bootstrap[t].copy_(bootstrap)
         self.dones[t].copy_(dones)
         self.step += 1
 
+    def set_rewards(self, rewards: torch.Tensor) -> None:
+        """The whole rollout's (num_steps, num_envs) rewards, written once."""
+        if not self.full:
+            raise RuntimeError(f"rollout has {self.step}/{self.num_steps} steps")
+        self.rewards.copy_(rewards)
+        self._missing_rewards = 0
+
     def clear(self) -> None:
         self.step = 0
+        self._missing_rewards = 0
 
     @torch.no_grad()
     def compute_returns(self, last_values: torch.Tensor, gamma: float, lam: float) -> None:
@@ -87,6 +101,8 @@ class RolloutStorage:
         """
         if not self.full:
             raise RuntimeError(f"rollout has {self.step}/{self.num_steps} steps")
+        if self._missing_rewards:
+            raise RuntimeError(f"{self._missing_rewards} steps lack rewards: call set_rewards")
         not_done = 1.0 - self.dones
         next_values = torch.cat((self.values[1:], last_values.reshape(1, -1)), dim=0)
         # Everything except the recursion is vectorised over time as well as envs.

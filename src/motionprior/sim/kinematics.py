@@ -13,6 +13,21 @@ from motionprior.characters import humanoid28
 from motionprior.motion import quat as Q
 from motionprior.motion.motion import Motion
 
+# MuJoCo's layout of a free joint followed by hinges: qpos (pos 3, quat 4, hinges), qvel
+# (world linear velocity 3, body-frame angular velocity 3, hinge rates)
+ROOT_POS, ROOT_QUAT, QPOS_JOINTS = slice(0, 3), slice(3, 7), slice(7, None)
+ROOT_LIN_VEL, ROOT_LOCAL_ANG_VEL, QVEL_JOINTS = slice(0, 3), slice(3, 6), slice(6, None)
+
+
+def split_qpos(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(root_pos, root_quat, joint_pos) of (N, nq) qpos."""
+    return qpos[:, ROOT_POS], qpos[:, ROOT_QUAT], qpos[:, QPOS_JOINTS]
+
+
+def split_qvel(qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(root linear velocity (world), root angular velocity (body frame), joint rates)."""
+    return qvel[:, ROOT_LIN_VEL], qvel[:, ROOT_LOCAL_ANG_VEL], qvel[:, QVEL_JOINTS]
+
 
 def motion_qpos(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray) -> np.ndarray:
     """(..., 35) MuJoCo qpos: free joint (pos, quat w-x-y-z), then the 28 hinges."""
@@ -49,6 +64,19 @@ def with_kinematics(motion: Motion, model: mujoco.MjModel | None = None) -> Moti
 def _scratch_data(model: mujoco.MjModel) -> mujoco.MjData:
     # an MjData costs ~1 ms to make, more than the FK of the few states of a typical reset
     return mujoco.MjData(model)
+
+
+@functools.cache
+def fk_model() -> mujoco.MjModel:
+    """humanoid28 for kinematics only (its timestep is irrelevant to FK)."""
+    return humanoid28.build_model()
+
+
+def pose_bodies(pose: dict[str, np.ndarray], model: mujoco.MjModel | None = None) -> np.ndarray:
+    """(N, 15, 3) body positions of interpolated poses (root_pos, root_quat, joint_pos): FK of
+    the blended pose, the single path for reference body positions."""
+    qpos = motion_qpos(pose["root_pos"], pose["root_quat"], pose["joint_pos"])
+    return body_positions(model or fk_model(), qpos)
 
 
 def body_positions(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:

@@ -8,12 +8,13 @@ import math
 import time
 from pathlib import Path
 
-from motionprior.errors import InputFileError
 from motionprior.train.checkpoint import export_policy, load_checkpoint, save_checkpoint
 from motionprior.train.config import (
     ConfigError,
     TrainConfig,
+    apply_overrides,
     config_diff,
+    config_from_yaml,
     config_to_yaml,
     read_config,
 )
@@ -54,6 +55,19 @@ def _cut_metrics(path: Path, iteration: int) -> None:
     tmp.replace(path)
 
 
+def resume_config(run: Path, overrides: tuple[str, ...] = ()) -> tuple[TrainConfig, dict]:
+    """The configuration a resume of `run` continues: the one recorded in its last checkpoint
+    (config.yaml must agree with it), changed only by explicit `FIELD=VALUE` overrides."""
+    state = load_checkpoint(run / "last.pt")
+    recorded = config_from_yaml(state["config"], f"{run / 'last.pt'} (its config)")
+    edited = config_diff(recorded, read_config(run / "config.yaml"))
+    if edited:
+        raise ConfigError(run / "config.yaml", f"differs from the checkpoint's config in "
+                          f"{', '.join(sorted(edited))}; resume continues the recorded "
+                          "configuration: restore the file and use --override FIELD=VALUE")
+    return apply_overrides(recorded, overrides)
+
+
 def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = True,
                  overrides: dict | None = None) -> int:
     """Train into `out`. With `resume`, continue from `out/last.pt` with the config recorded
@@ -69,12 +83,12 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
     out.mkdir(parents=True, exist_ok=True)
     if resume:
         state = load_checkpoint(out / "last.pt")
-        recorded = read_config(out / "config.yaml")
+        recorded = config_from_yaml(state["config"], f"{out / 'last.pt'} (its config)")
         changed = sorted(config_diff(recorded, cfg))
-        if sorted(overrides or {}) != changed:
-            raise InputFileError(out / "config.yaml", f"resume changes {', '.join(changed)} "
-                                 "without --override" if changed else "resume overrides "
-                                 "name fields that do not change")
+        unasked = sorted(set(changed) - set(overrides or {}))
+        if unasked:
+            raise ConfigError(out / "last.pt", f"resume would change {', '.join(unasked)} "
+                              "without --override")
         trainer.load_state_dict(state["trainer"])
         best = float(state.get("best", math.inf))
         elapsed0 = float(state.get("elapsed", 0.0))

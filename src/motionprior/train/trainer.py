@@ -71,7 +71,7 @@ class Trainer:
             t1 = tic()
             obs, task_r, term, trunc, info = env.step(actions)
             t2 = tic()
-            ppo.process_env_step(task_r, term, trunc, info["final_obs"])
+            ppo.process_env_step(None, term, trunc, info["final_obs"])  # rewards: _rewards
             self._windows[step] = info["window"]
             self._valid[step] = info["valid"]
             self._task_r[step] = task_r
@@ -86,12 +86,16 @@ class Trainer:
             phys += t2 - t1
             infer += (t1 - t0) + (tic() - t2)
         t3 = tic()
-        metrics = self._rewards()
+        # the policy's discriminator inputs, featurised once: scored here, stored in the replay
+        # buffers (valid windows only) after the PPO update
+        flat = self._windows.flatten(0, 1)
+        policy_inputs = [s(flat) for s in self.inputs]
+        metrics = self._rewards(policy_inputs)
         ppo.compute_returns(self.obs)
         metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
         if self.prior is not None:
-            flat = self._windows.flatten(0, 1)[self._valid.flatten()]
-            self.prior.observe_policy([s(flat) for s in self.inputs])
+            valid = self._valid.flatten()
+            self.prior.observe_policy([x[valid] for x in policy_inputs])
             metrics.update({f"disc/{k}": v for k, v in self.prior.update(
                 self._data_inputs, cfg.disc.steps_per_iter, self.generator).items()})
         upd = tic() - t3
@@ -119,8 +123,9 @@ class Trainer:
         w = data_windows(self.env.library, n, h, self.env.dt, self.generator, self.device)
         return [s(w) for s in self.inputs]
 
-    def _rewards(self) -> dict[str, float]:
-        """Write the iteration's rewards into PPO storage; returns their means."""
+    def _rewards(self, policy_inputs: list[torch.Tensor]) -> dict[str, float]:
+        """Write the iteration's mixed rewards into PPO storage (once); returns their means.
+        Just-reset (invalid) steps get zero style reward."""
         storage = self.ppo.storage
         task = self._task_r if self.env.task.has_reward else None
         out: dict[str, float] = {}
@@ -128,13 +133,12 @@ class Trainer:
             style = self._track_r
             out["reward/tracking"] = float(style.mean())
         else:
-            flat = self._windows.flatten(0, 1)
-            style, per = self.prior.reward([s(flat) for s in self.inputs])
+            style, per = self.prior.reward(policy_inputs)
             style = style.reshape(self._task_r.shape)
             for k, v in per.items():
                 out[f"reward/style_{k}"] = float(v.mean())
         style = torch.where(self._valid, style, torch.zeros_like(style))
-        storage.rewards[:] = self.weighting.combine(task, style).to(storage.rewards)
+        storage.set_rewards(self.weighting.combine(task, style).to(storage.rewards))
         mean_task = float(self._task_r.mean()) if task is not None else None
         self.weighting.update(mean_task, float(style.mean()))
         out["reward/style"] = float(style.mean())

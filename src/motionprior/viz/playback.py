@@ -99,7 +99,7 @@ class PolicySource:
                  random_start: bool = False, seed: int = 0) -> Playback:
         import torch
 
-        from motionprior.env.imitation import ImitationEnv
+        from motionprior.env.imitation import ImitationEnv, reference_state
         from motionprior.motion.pose_error import pose_error_per_frame
         from motionprior.sim.kinematics import motion_qpos
         from motionprior.train.checkpoint import policy_from_checkpoint
@@ -124,7 +124,7 @@ class PolicySource:
 
         def record() -> None:
             sim = env.backend.state()
-            ref = library.state(env.ref_clip, env.reference_time())
+            ref = reference_state(library, env.ref_clip, env.reference_time())
             qpos.append(sim.qpos.copy())
             ghost.append(motion_qpos(ref["root_pos"], ref["root_quat"], ref["joint_pos"]))
             # worlds as frames: pose_error_per_frame gives one error per world
