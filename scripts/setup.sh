@@ -13,6 +13,6 @@ stamp=.venv/.motionprior-installed
 want=$(cat pyproject.toml constraints.txt | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ] || ! .venv/bin/python -c "import motionprior, torch, mujoco" 2>/dev/null; then
   .venv/bin/pip install -q -c constraints.txt torch==2.13.0
-  .venv/bin/pip install -q -c constraints.txt -e ".[dev]"
+  .venv/bin/pip install -q -c constraints.txt -e ".[dev,clips]"
   echo "$want" > "$stamp"
 fi

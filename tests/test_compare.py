@@ -64,3 +64,28 @@ def test_compare_bad_input(tmp_path: Path) -> None:
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "budget" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from motionprior.eval.report import write_report
+
+    def run(variant, seed, dtw, fall):
+        return {"variant": variant, "seed": seed, "run": str(tmp_path / f"{variant}{seed}"),
+                "dtw_pose_error_m": dtw, "pose_error_m": dtw, "fall_rate": fall,
+                "samples": 1000, "wall_clock_s": 60.0}
+
+    results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
+               run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9)]
+    args = SimpleNamespace(out=tmp_path, variants="amp,tracking", task="heading",
+                           motion="walk", dataset=None, budget="1M", seeds=2, episodes=4,
+                           seconds=5.0)
+    write_report(args, results)
+    rows = {line.split("|")[1].strip(): line for line in
+            (tmp_path / "report.md").read_text().splitlines() if line.startswith("| ")}
+    assert "did not learn to walk" in rows["tracking"]
+    assert "did not learn to walk" not in rows["amp"]
+    # the fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
+    assert "0.050 [0.000, 0.685]" in rows["amp"]
+    assert "0.950 [0.315, 1.000]" in rows["tracking"]

@@ -306,3 +306,22 @@ def test_bench_train_reports_both_rates(capsys):
     assert set(rates) == {"training", "physics"} and all(v > 0 for v in rates.values())
     assert "ratio" in out and "time shares" in out
     assert torch.get_num_threads() == threads  # the bench leaves the process as it was
+
+
+def test_bench_physics_only_replays_the_env_targets():
+    # the physics-only reference does exactly the env's physics: same start, same targets
+    from motionprior.cli.bench_cmd import RecordedTargets
+
+    lib = MotionLibrary([with_kinematics(load_motion("walk"))])
+    env = ImitationEnv(EnvConfig(num_envs=4, nthread=1, early_termination=False,
+                                 termination_height=-1.0), lib, seed=1)
+    env.reset()
+    g = torch.Generator().manual_seed(0)
+    with RecordedTargets(env.backend) as rec:
+        for _ in range(5):
+            env.step(0.3 * (2 * torch.rand(4, env.num_actions, generator=g) - 1))
+    after_env = env.backend.state().qpos.copy()
+    assert len(rec.targets) == 5 and rec.inside > 0
+    assert rec.replay_sps() > 0
+    np.testing.assert_array_equal(env.backend.state().qpos, after_env)
+    assert not np.array_equal(rec.rows["qpos"], after_env)  # the worlds did move

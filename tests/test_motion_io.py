@@ -19,25 +19,56 @@ from motionprior.motion.npz import load_npz, save_npz
 
 BUILTINS = {"backflip", "cartwheel", "crawl", "dance_a", "dance_b", "getup_facedown",
             "getup_faceup", "jump", "kick", "punch", "roll", "run", "spin", "spinkick", "walk"}
+PACKAGED = {"walk", "run", "spinkick", "backflip"}
 
 
 def _arrays(m) -> tuple:
     return (m.root_pos, m.root_quat, m.joint_pos)
 
 
-def test_builtin_clips_are_the_15_pybullet_clips() -> None:
+def test_builtin_clips_are_the_package_clips_plus_pybullets() -> None:
     clips = builtin_clips()
-    assert set(clips) == BUILTINS
+    assert set(clips) == (BUILTINS if mio.pybullet_clips() else PACKAGED)
     assert all(p.is_file() and p.name == f"humanoid3d_{n}.txt" for n, p in clips.items())
+    for name in PACKAGED:  # the package's own copy wins
+        assert clips[name].parent == mio.PACKAGE_CLIPS
+    assert (mio.PACKAGE_CLIPS / "LICENSE").read_text().count("MIT License") == 1
 
 
-def test_builtin_clips_without_pybullet_give_install_hint(monkeypatch) -> None:
+def test_packaged_clips_equal_pybullets_copies() -> None:
+    theirs = mio.pybullet_clips()
+    if not theirs:
+        pytest.skip("pybullet_data not installed (the optional clips extra)")
+    for name in PACKAGED:
+        assert (mio.PACKAGE_CLIPS / f"humanoid3d_{name}.txt").read_bytes() == \
+            theirs[name].read_bytes()
+
+
+def test_builtin_clips_without_pybullet(monkeypatch) -> None:
     monkeypatch.setitem(sys.modules, "pybullet_data", None)  # import now raises ImportError
-    with pytest.raises(MotionFileError, match="pip install pybullet"):
-        builtin_clips()
-    with pytest.raises(MotionFileError, match="pass a clip file instead") as err:
-        resolve_motion("walk")
-    assert str(err.value).startswith("walk: not a file")
+    assert set(builtin_clips()) == PACKAGED
+    assert resolve_motion("walk") == mio.PACKAGE_CLIPS / "humanoid3d_walk.txt"
+    assert load_motion("run").num_frames > 2
+    with pytest.raises(MotionFileError, match=r"motionprior\[clips\]") as err:
+        resolve_motion("cartwheel")
+    assert str(err.value).startswith("cartwheel: not a file or built-in clip")
+
+
+def test_demo_clips_and_training_work_without_pybullet(tmp_path: Path) -> None:
+    # a child interpreter in which pybullet_data cannot be imported
+    hide = ("import sys; sys.modules['pybullet_data'] = None; "
+            "from motionprior.cli.main import main; sys.exit(main(sys.argv[1:]))")
+    run = [sys.executable, "-c", hide]
+    p = subprocess.run(run + ["motion", "list"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "walk" in p.stdout and "cartwheel" not in p.stdout
+    p = subprocess.run(run + ["train", "--preset", "walk", "--out", str(tmp_path / "r"),
+                              "--max-samples", "512", "--env.num-envs", "32",
+                              "--num-steps", "16", "--eval-every", "0", "--no-progress",
+                              "--env.nthread", "1", "--disc.batch-size", "64"],
+                       capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "r" / "policy.pt").is_file()
 
 
 def test_resolve_prefers_files_then_builtins(tmp_path: Path, monkeypatch) -> None:

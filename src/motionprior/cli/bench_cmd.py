@@ -1,9 +1,11 @@
 """`motionprior bench env` and `motionprior bench train`: throughput against the physics floor.
 
-Each bench measures, in the same run and configuration, the physics alone (the same
-`mujoco.batch` call with no Python work around it) and the real thing, and prints their ratio:
-what the Python side (actions, PD targets, observations, features, resets; for training also
-inference, PPO and discriminator updates) costs on top of the simulator.
+Each bench measures, in the same run and configuration, the real thing and the physics alone,
+and prints both rates and their ratio: what the Python side (actions, PD targets, observations,
+features, resets; for training also inference, PPO and discriminator updates) costs on top of
+the simulator. Both do the same physics: the PD targets the real run sent are recorded and
+replayed, from the same starting state, through the same `mujoco.batch` call with no Python
+work around it.
 """
 
 from __future__ import annotations
@@ -81,38 +83,53 @@ def _header(nthread: int) -> str:
             f"cores lower both columns)")
 
 
-def _physics_only_sps(env: ImitationEnv, calls: int) -> float:
-    """Worlds x calls / s of the bare batch step, from fresh resets, holding zero actions."""
-    env.reset()
-    env.backend.step(env.targets(torch.zeros(env.num_envs, env.num_actions)))
-    tic = time.perf_counter()
-    for _ in range(calls):
-        env.backend.physics_only_step()
-    return env.num_envs * calls / (time.perf_counter() - tic)
+class RecordedTargets:
+    """Wraps a backend's `step` during a timed run: keeps every PD-target array it was sent
+    and the time spent inside it."""
+
+    def __init__(self, backend) -> None:
+        self.backend, self.targets, self.inside = backend, [], 0.0
+        self.rows = backend.get_rows()  # where the run starts
+
+    def __enter__(self) -> RecordedTargets:
+        inner = self.backend.step
+
+        def step(targets):
+            self.targets.append(targets.copy())
+            t = time.perf_counter()
+            inner(targets)
+            self.inside += time.perf_counter() - t
+
+        self.backend.step = step
+        return self
+
+    def __exit__(self, *exc) -> None:
+        del self.backend.step  # the class's method again
+
+    def replay_sps(self) -> float:
+        """Worlds x steps / s of the bare batch step over the recorded targets, from the
+        recorded starting state."""
+        b = self.backend
+        b.set_rows(self.rows)
+        tic = time.perf_counter()
+        for targets in self.targets:
+            b.physics_only_step(targets)
+        return b.num_envs * len(self.targets) / (time.perf_counter() - tic)
 
 
-def _env_sps(env: ImitationEnv, steps: int, generator: torch.Generator) -> tuple[float, float]:
-    """Worlds x steps / s of env.step with uniform random actions (drawn before timing), and
-    the share of that time spent inside the backend's step call."""
+def _env_round(env: ImitationEnv, steps: int, generator: torch.Generator
+               ) -> tuple[float, float, float]:
+    """(env samples/s, physics-only samples/s of the same targets, physics share of the env
+    step) for one segment of uniform random actions (drawn before timing)."""
     env.reset()
     actions = [2 * torch.rand(env.num_envs, env.num_actions, generator=generator) - 1
                for _ in range(steps)]
-    inner, inside = env.backend.step, [0.0]
-
-    def timed_step(targets):
-        t = time.perf_counter()
-        inner(targets)
-        inside[0] += time.perf_counter() - t
-
-    env.backend.step = timed_step
-    try:
+    with RecordedTargets(env.backend) as rec:
         tic = time.perf_counter()
         for a in actions:
             env.step(a)
         wall = time.perf_counter() - tic
-    finally:
-        del env.backend.step  # the class's method again
-    return env.num_envs * steps / wall, inside[0] / wall
+    return env.num_envs * steps / wall, rec.replay_sps(), rec.inside / wall
 
 
 def _verdict(ratio: float, target: float) -> str:
@@ -126,6 +143,7 @@ def bench_env(args: EnvBench) -> int:
     print(_header(args.nthread))
     print(f"env step = actions, PD targets, physics, observations, features, resets; "
           f"{args.rounds} x {args.steps} steps per size, medians; target ratio {args.target}")
+    print("physics-only replays the env's own PD targets from the same start state")
     print(f"{'N':>6} {'physics-only/s':>15} {'env/s':>10} {'ratio':>6} {'target':>6} "
           f"{'physics share of env step':>26}")
     g = torch.Generator().manual_seed(0)
@@ -137,9 +155,9 @@ def bench_env(args: EnvBench) -> int:
         env.step(torch.zeros(n, env.num_actions))  # first-call costs stay out of the timing
         phys, full, share = [], [], []
         for _ in range(args.rounds):
-            phys.append(_physics_only_sps(env, args.steps))
-            sps, inside = _env_sps(env, args.steps, g)
+            sps, physics, inside = _env_round(env, args.steps, g)
             full.append(sps)
+            phys.append(physics)
             share.append(inside)
         p, f = statistics.median(phys), statistics.median(full)
         print(f"{n:>6} {p:>15,.0f} {f:>10,.0f} {f / p:>6.2f} {_verdict(f / p, args.target):>6} "
@@ -159,13 +177,14 @@ def bench_train(args: TrainBench) -> int:
     print(_header(args.nthread))
     trainer.iterate()  # warm-up: allocations, first discriminator batches
     start = dict(trainer.timing)
-    tic = time.perf_counter()
-    for _ in range(args.iterations):
-        trainer.iterate()
-    wall = time.perf_counter() - tic
+    with RecordedTargets(trainer.env.backend) as rec:
+        tic = time.perf_counter()
+        for _ in range(args.iterations):
+            trainer.iterate()
+        wall = time.perf_counter() - tic
     samples = args.iterations * args.num_steps * args.num_envs
     train_sps = samples / wall
-    phys_sps = _physics_only_sps(trainer.env, args.iterations * args.num_steps)
+    phys_sps = rec.replay_sps()
     spent = {k: trainer.timing[k] - start[k] for k in trainer.timing}
     ratio = train_sps / phys_sps
     print(f"N={args.num_envs} x {args.num_steps} steps x {args.iterations} iterations, "

@@ -123,11 +123,13 @@ class EvalArgs:
     seed: int = 1234
     """Seed of the episodes' start times; must differ from the run's `eval_seed` (100 by
     default), which chose best.pt."""
+    markdown: bool = False
+    """Print the result as a markdown table (what the README's results table is)."""
 
 
 def eval_main(argv: list[str]) -> int:
     """Evaluate a trained policy deterministically and print a table."""
-    from motionprior.train.evaluation import evaluate_checkpoint
+    from motionprior.train.evaluation import eval_markdown, evaluate_checkpoint
 
     args = tyro.cli(EvalArgs, args=argv, prog="motionprior eval", description=eval_main.__doc__)
     try:
@@ -136,6 +138,9 @@ def eval_main(argv: list[str]) -> int:
     except (InputFileError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if args.markdown:
+        print(eval_markdown(result), end="")
+        return 0
     print(f"{'metric':<34} value")
     for k, v in result.items():
         if k == "provenance":

@@ -10,12 +10,24 @@ from motionprior.eval.stats import mean_ci95, permutation_p
 
 METRICS = (("dtw_pose_error_m", "DTW pose error (m)"), ("pose_error_m", "time-aligned (m)"),
            ("fall_rate", "fall rate"), ("task_reward", "task reward"))
+RATES = {"fall_rate"}  # bounded in [0, 1]: their intervals are clipped to it
+NO_WALK = 0.5
+"""An arm whose mean fall rate is at least this did not learn to walk at the budget."""
 
 
-def _fmt(mean: float, half: float) -> str:
+def _fmt(mean: float, half: float, rate: bool = False) -> str:
     if not math.isfinite(mean):
         return "–"
-    return f"{mean:.3f} ± {half:.3f}" if math.isfinite(half) else f"{mean:.3f}"
+    if not math.isfinite(half):
+        return f"{mean:.3f}"
+    if rate:
+        lo, hi = max(0.0, mean - half), min(1.0, mean + half)
+        return f"{mean:.3f} [{lo:.3f}, {hi:.3f}]"
+    return f"{mean:.3f} ± {half:.3f}"
+
+
+def walks(entry: dict) -> bool:
+    return "fall_rate" not in entry or entry["fall_rate"]["mean_ci95"][0] < NO_WALK
 
 
 def summarise(results: list[dict]) -> dict[str, dict]:
@@ -39,12 +51,13 @@ def summarise(results: list[dict]) -> dict[str, dict]:
 
 
 def _verdict(variant: str, entry: dict, base: dict | None) -> str:
+    flag = "" if walks(entry) else "**did not learn to walk at this budget** (fall rate ≥ 0.5); "
     if variant == "amp" or base is None or "p_vs_amp" not in entry:
-        return ""
+        return flag.rstrip("; ")
     m, bm = entry["dtw_pose_error_m"]["mean_ci95"][0], base["mean_ci95"][0]
     better = "lower" if m < bm else "higher"
     sig = "significant" if entry["p_vs_amp"] < 0.05 else "within noise"
-    return f"{better} than amp, {sig} (p = {entry['p_vs_amp']:.2f})"
+    return f"{flag}{better} than amp, {sig} (p = {entry['p_vs_amp']:.2f})"
 
 
 def _plot(results: list[dict], path: Path) -> None:
@@ -91,14 +104,17 @@ def write_report(args, results: list[dict]) -> None:
              + " | samples / run | wall-clock / run (min) | vs amp |",
              "|" + " --- |" * (len(METRICS) + 5)]
     for variant, e in summary.items():
-        cells = [_fmt(*e[k]["mean_ci95"]) if k in e else "–" for k, _ in METRICS]
+        cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–"
+                 for k, _ in METRICS]
         samples = [s for s in e["samples"] if s is not None]
         walls = [w / 60 for w in e["wall_clock_s"] if w is not None and math.isfinite(w)]
         lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells)
                      + f" | {int(sum(samples) / max(len(samples), 1)):,} | "
                      + (f"{sum(walls) / len(walls):.1f}" if walls else "–")
                      + f" | {_verdict(variant, e, base)} |")
-    lines += ["", "Values are mean ± half-width of the 95% Student-t interval over seeds. "
+    lines += ["", "Values are mean ± half-width of the 95% Student-t interval over seeds; for "
+              "the fall rate, mean [interval clipped to 0-1]. Pose errors of an arm that did "
+              "not learn to walk are errors of short episodes that end in falls. "
               "'vs amp' uses an exact two-sided permutation test on the per-seed DTW pose "
               "errors; with 2-3 seeds per arm the smallest reachable p is 0.1-0.33, so no "
               "difference can be significant at 0.05 and such differences are reported as "

@@ -1,8 +1,10 @@
 """Finding and loading clips by name or path, whatever their format.
 
 Formats by extension: `.txt` DeepMimic JSON, `.npy` poselib SkeletonMotion (AMP humanoid only),
-`.npz` this project's own format. Built-in clips are the DeepMimic humanoid3d clips shipped in
-the pybullet wheel (only its data folder is read; pybullet itself is never imported).
+`.npz` this project's own format. Built-in clips are the DeepMimic humanoid3d clips shipped as
+package data (walk, run, spinkick, backflip; MIT, licence beside them), plus the rest of
+DeepMimic's clips from the pybullet wheel's data folder when it is installed (the optional
+`clips` extra; only its data folder is read, pybullet itself is never imported).
 """
 
 from __future__ import annotations
@@ -16,23 +18,29 @@ from motionprior.motion.motion import Motion
 
 EXTENSIONS = (".txt", ".npy", ".npz")
 BUILTIN_PREFIX = "humanoid3d_"
-NO_PYBULLET = ("the built-in clips come from the pybullet wheel: pip install pybullet "
-               "(no wheel for this Python? pass a clip file instead)")
+PACKAGE_CLIPS = Path(__file__).resolve().parents[1] / "data" / "motions"
+NO_PYBULLET = ("more built-in clips come with the optional pybullet wheel: "
+               "pip install 'motionprior[clips]' (or pass a clip file)")
 
 
-class BuiltinClipsMissing(MotionFileError):
-    """pybullet_data is not installed, so no built-in clip can be found."""
+def _clips_in(folder: Path) -> dict[str, Path]:
+    return {p.stem.removeprefix(BUILTIN_PREFIX): p
+            for p in sorted(folder.glob(f"{BUILTIN_PREFIX}*.txt"))}
 
 
-def builtin_clips() -> dict[str, Path]:
-    """Built-in clip names ("walk", "run", ...) -> their files in pybullet_data."""
+def pybullet_clips() -> dict[str, Path]:
+    """DeepMimic clips in the pybullet wheel's data folder ({} when it is not installed)."""
     try:
         import pybullet_data
     except ImportError:
-        raise BuiltinClipsMissing("pybullet_data", NO_PYBULLET) from None
-    folder = Path(pybullet_data.getDataPath()) / "data" / "motions"
-    return {p.stem.removeprefix(BUILTIN_PREFIX): p
-            for p in sorted(folder.glob(f"{BUILTIN_PREFIX}*.txt"))}
+        return {}
+    return _clips_in(Path(pybullet_data.getDataPath()) / "data" / "motions")
+
+
+def builtin_clips() -> dict[str, Path]:
+    """Built-in clip names ("walk", "run", ...) -> files: the package's own clips, then those
+    of pybullet_data that the package does not ship."""
+    return {**pybullet_clips(), **_clips_in(PACKAGE_CLIPS)}
 
 
 def resolve_motion(name_or_path: str | Path) -> Path:
@@ -42,14 +50,12 @@ def resolve_motion(name_or_path: str | Path) -> Path:
         return path
     if path.exists():
         raise MotionFileError(path, "is not a file")
-    try:
-        clips = builtin_clips()
-    except BuiltinClipsMissing:
-        raise MotionFileError(path, f"not a file, and {NO_PYBULLET}") from None
+    clips = builtin_clips()
     key = str(name_or_path).removeprefix(BUILTIN_PREFIX)
     if key in clips:
         return clips[key]
-    raise MotionFileError(path, "not a file or built-in clip (see motionprior motion list)")
+    more = "" if pybullet_clips() else f"; {NO_PYBULLET}"
+    raise MotionFileError(path, f"not a file or built-in clip (see motionprior motion list){more}")
 
 
 def load_motion(name_or_path: str | Path) -> Motion:

@@ -86,8 +86,9 @@ class CpuBackend:
         self._diverged = count != self._warn_seen
         self._warn_seen = count
 
-    def physics_only_step(self) -> None:
-        """The same C call with no Python work around it (benchmark reference)."""
+    def physics_only_step(self, targets: np.ndarray) -> None:
+        """The same C call with the same targets and no other Python work (benchmarks)."""
+        self._ctrl[:] = targets
         self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_POS)
 
     def get_rows(self) -> dict[str, np.ndarray]:
