@@ -194,3 +194,84 @@ def test_presets_cover_variants() -> None:
     assert h.variant == "hierarchical" and h.weighting.rule == "adaptive"
     assert preset_config("walk-tracking").reward == "tracking"
     assert isinstance(preset_config("walk").env, EnvConfig)
+
+
+TIMING = ("wall_s", "sps/", "time/")
+
+
+def _same(a, b, where="") -> None:
+    """Recursive exact equality of checkpoint contents (tensors bit for bit)."""
+    if isinstance(a, dict):
+        assert sorted(a) == sorted(b), where
+        for k in a:
+            _same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), where
+    else:
+        assert a == b or (a != a and b != b), where
+
+
+def _untimed(path: Path) -> list[dict]:
+    rows = [json.loads(x) for x in path.read_text().splitlines()]
+    return [{k: v for k, v in r.items() if not k.startswith(TIMING)} for r in rows]
+
+
+def test_kill_9_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    args = ["train", "--preset", "walk", "--max-samples", str(12 * 32 * 16),
+            "--env.num-envs", "32", "--num-steps", "16", "--eval-every", "2",
+            "--eval-episodes", "2", "--eval-seconds", "2", "--checkpoint-every", "3",
+            "--no-progress", "--disc.batch-size", "64", "--env.nthread", "1",
+            "--torch-threads", "1"]
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    assert _run(args + ["--out", str(straight)], tmp_path).returncode == 0
+    proc = subprocess.Popen(CLI + args + ["--out", str(killed)], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    log = killed / "metrics.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if log.exists() and len(log.read_text().splitlines()) >= 8:
+            proc.send_signal(signal.SIGKILL)  # past the checkpoint at iteration 6
+            break
+        time.sleep(0.02)
+    assert proc.wait(60) == -signal.SIGKILL, "the run ended before it could be killed"
+    p = _run(["train", "--resume", str(killed), "--no-progress"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    for name in ("last.pt", "best.pt"):
+        a = torch.load(straight / name, weights_only=True)
+        b = torch.load(killed / name, weights_only=True)
+        _same(a["trainer"], b["trainer"], name)
+        assert a["best"] == b["best"]
+    assert _untimed(straight / "metrics.jsonl") == _untimed(killed / "metrics.jsonl")
+    segments = json.loads((killed / "provenance.json").read_text())["segments"]
+    assert [s["start_iteration"] for s in segments] == [0, 6]
+    assert segments[-1]["end_iteration"] == 12
+
+
+def test_config_file_with_a_renamed_key_is_refused(tmp_path: Path) -> None:
+    from motionprior.train.config import config_to_yaml
+
+    good = config_to_yaml(_small(preset_config("walk")))
+    bad = tmp_path / "old.yaml"
+    bad.write_text(good.replace("  steps_per_iter: 2", "  disc_steps: 10"))
+    p = _run(["train", "--config", str(bad), "--out", str(tmp_path / "x")], tmp_path)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip() == (f"error: {bad}: unknown key disc.disc_steps (did you mean "
+                                "disc.steps_per_iter?)")
+    assert not (tmp_path / "x").exists()
+    typo = tmp_path / "typo.yaml"
+    typo.write_text(good.replace("num_envs: 8", "num_envs: eight"))
+    p = _run(["train", "--config", str(typo), "--out", str(tmp_path / "y")], tmp_path)
+    assert p.returncode == 2 and "env.num_envs must be an integer" in p.stderr
+    ok = tmp_path / "ok.yaml"
+    ok.write_text(good.replace("max_samples: 2000000", "max_samples: 128"))
+    p = _run(["train", "--config", str(ok), "--out", str(tmp_path / "z"), "--eval-every",
+              "0", "--no-progress"], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "max_samples: 128" in (tmp_path / "z" / "config.yaml").read_text()

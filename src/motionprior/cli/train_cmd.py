@@ -11,23 +11,24 @@ from typing import Annotated
 import tyro
 
 from motionprior.errors import InputFileError
-from motionprior.train.config import TrainConfig
+from motionprior.train.config import TrainConfig, read_config
 from motionprior.train.presets import PRESETS, preset_config
 from motionprior.train.run import resume_config, run_training
 
 
-def _split_preset(argv: list[str]) -> tuple[str, list[str]]:
-    preset, rest, i = "walk", [], 0
+def _split_option(argv: list[str], flag: str) -> tuple[str | None, list[str]]:
+    """(value of `flag VALUE` / `flag=VALUE`, the other arguments)."""
+    value, rest, i = None, [], 0
     while i < len(argv):
-        if argv[i] == "--preset" and i + 1 < len(argv):
-            preset, i = argv[i + 1], i + 2
+        if argv[i] == flag and i + 1 < len(argv):
+            value, i = argv[i + 1], i + 2
             continue
-        if argv[i].startswith("--preset="):
-            preset = argv[i].split("=", 1)[1]
+        if argv[i].startswith(flag + "="):
+            value = argv[i].split("=", 1)[1]
         else:
             rest.append(argv[i])
         i += 1
-    return preset, rest
+    return value, rest
 
 
 @dataclass(frozen=True)
@@ -73,10 +74,13 @@ def train_main(argv: list[str]) -> int:
     """Train a policy. `--preset NAME` picks the starting configuration (walk, walk-ship,
     walk-heading, walk-tracking, walk-hierarchical, walk-heading-adaptive,
     walk-heading-hierarchical, walk-heading-adaptive-hierarchical); any field can then be
-    overridden. `--resume DIR` continues a run exactly as recorded; to change a field on
+    overridden. `--config FILE.yaml` starts from a saved config instead (e.g. a run's
+    config.yaml; strict: unknown keys are errors). `--resume DIR` continues a run exactly as recorded; to change a field on
     resume, say so: `--resume DIR --override ppo.learning_rate=1e-4` (recorded in the run's
     provenance with the iteration where it took effect)."""
-    preset, rest = _split_preset(argv)
+    preset, rest = _split_option(argv, "--preset")
+    config_file, rest = _split_option(rest, "--config")
+    preset = preset or "walk"
     if preset not in PRESETS:
         print(f"error: unknown preset {preset!r}; choose from {', '.join(PRESETS)}",
               file=sys.stderr)
@@ -97,10 +101,16 @@ def train_main(argv: list[str]) -> int:
         except InputFileError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
+    try:
+        base = read_config(Path(config_file)) if config_file else preset_config(preset)
+    except InputFileError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     args = tyro.cli(RunArgs, args=rest, prog="motionprior train",
-                    default=RunArgs(preset_config(preset)), description=train_main.__doc__)
+                    default=RunArgs(base), description=train_main.__doc__)
     cfg = args.config
-    out = args.out or Path("runs") / f"{preset}-{time.strftime('%Y%m%d-%H%M%S')}"
+    name = Path(config_file).stem if config_file else preset
+    out = args.out or Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
         return run_training(cfg, out, resume=False, progress=args.progress)
     except InputFileError as e:  # bad data or config: caught before the run folder exists

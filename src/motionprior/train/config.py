@@ -99,6 +99,18 @@ def read_config(path: Path) -> TrainConfig:
     return config_from_yaml(text, path)
 
 
+def suggest(key: str, names: list[str]) -> str | None:
+    """The known name a mistyped or renamed key most likely meant: the closest spelling, else
+    the name sharing most of its words (a renamed `disc_steps` -> `steps_per_iter`)."""
+    close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
+    if close:
+        return close[0]
+    words = set(str(key).split("_"))
+    shared = [(len(words & set(n.split("_"))), n) for n in names]
+    best = max(shared, default=(0, None))
+    return best[1] if best[0] else None
+
+
 def from_dict(cls: type, data: Any, source: str | Path, prefix: str = ""):
     """Build a (nested) dataclass from plain data, strictly: unknown keys and wrong types are
     errors; keys that are absent keep their defaults."""
@@ -110,8 +122,8 @@ def from_dict(cls: type, data: Any, source: str | Path, prefix: str = ""):
     kwargs = {}
     for key, value in data.items():
         if key not in names:
-            close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.5)
-            hint = f" (did you mean {prefix}{close[0]}?)" if close else ""
+            close = suggest(key, names)
+            hint = f" (did you mean {prefix}{close}?)" if close else ""
             raise ConfigError(source, f"unknown key {prefix}{key}{hint}")
         kwargs[key] = _coerce(hints[key], value, source, prefix + key)
     try:
@@ -182,8 +194,8 @@ def apply_overrides(cfg: TrainConfig, overrides: tuple[str, ...]) -> tuple[Train
                 raise ConfigError("--override", f"unknown key {key}")
             node = node[p]
         if parts[-1] not in node:
-            close = difflib.get_close_matches(parts[-1], list(node), n=1, cutoff=0.5)
-            hint = f" (did you mean {'.'.join(parts[:-1] + close[:1])}?)" if close else ""
+            close = suggest(parts[-1], list(node))
+            hint = f" (did you mean {'.'.join([*parts[:-1], close])}?)" if close else ""
             raise ConfigError("--override", f"unknown key {key}{hint}")
         node[parts[-1]] = value
         changed[key] = value
