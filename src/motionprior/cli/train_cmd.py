@@ -75,9 +75,10 @@ def train_main(argv: list[str]) -> int:
     walk-heading, walk-tracking, walk-hierarchical, walk-heading-adaptive,
     walk-heading-hierarchical, walk-heading-adaptive-hierarchical); any field can then be
     overridden. `--config FILE.yaml` starts from a saved config instead (e.g. a run's
-    config.yaml; strict: unknown keys are errors). `--resume DIR` continues a run exactly as recorded; to change a field on
-    resume, say so: `--resume DIR --override ppo.learning_rate=1e-4` (recorded in the run's
-    provenance with the iteration where it took effect)."""
+    config.yaml; strict: unknown keys are errors). `--resume DIR` continues a run exactly as
+    recorded; to change a field on resume, say so: `--resume DIR --override
+    ppo.learning_rate=1e-4` (recorded in the run's provenance with the iteration where it took
+    effect)."""
     preset, rest = _split_option(argv, "--preset")
     config_file, rest = _split_option(rest, "--config")
     preset = preset or "walk"
