@@ -275,3 +275,13 @@ def test_config_file_with_a_renamed_key_is_refused(tmp_path: Path) -> None:
               "0", "--no-progress"], tmp_path)
     assert p.returncode == 0, p.stderr
     assert "max_samples: 128" in (tmp_path / "z" / "config.yaml").read_text()
+
+
+def test_the_old_shipped_configs_stale_key_is_named_with_its_successor() -> None:
+    from motionprior.train.config import ConfigError, config_from_yaml, config_to_yaml
+
+    text = config_to_yaml(preset_config("walk")).replace("seed: 0\n", "seed: 0\ndisc_steps: 2\n")
+    with pytest.raises(ConfigError) as err:
+        config_from_yaml(text, "config.yaml")
+    assert str(err.value) == ("config.yaml: unknown key disc_steps (did you mean "
+                              "disc.steps_per_iter?)")

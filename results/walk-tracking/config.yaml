@@ -6,7 +6,6 @@ beta: 0.5
 num_steps: 16
 max_samples: 100000000
 max_minutes: 45.0
-disc_steps: 2
 eval_every: 40
 eval_episodes: 8
 eval_seconds: 10.0

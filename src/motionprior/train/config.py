@@ -99,9 +99,16 @@ def read_config(path: Path) -> TrainConfig:
     return config_from_yaml(text, path)
 
 
-def suggest(key: str, names: list[str]) -> str | None:
+def suggest(key: str, names: list[str], nested: dict[str, list[str]] | None = None
+            ) -> str | None:
     """The known name a mistyped or renamed key most likely meant: the closest spelling, else
-    the name sharing most of its words (a renamed `disc_steps` -> `steps_per_iter`)."""
+    a field of the nested section the key names (`disc_steps` -> `disc.steps_per_iter`), else
+    the name sharing most of its words (`disc.disc_steps` -> `steps_per_iter`)."""
+    head, _, rest = str(key).partition("_")
+    if nested and head in nested and rest:
+        inner = suggest(rest, nested[head])
+        if inner:
+            return f"{head}.{inner}"
     close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
     if close:
         return close[0]
@@ -122,7 +129,9 @@ def from_dict(cls: type, data: Any, source: str | Path, prefix: str = ""):
     kwargs = {}
     for key, value in data.items():
         if key not in names:
-            close = suggest(key, names)
+            nested = {f.name: [g.name for g in dataclasses.fields(hints[f.name])]
+                      for f in dataclasses.fields(cls) if dataclasses.is_dataclass(hints[f.name])}
+            close = suggest(key, names, nested)
             hint = f" (did you mean {prefix}{close}?)" if close else ""
             raise ConfigError(source, f"unknown key {prefix}{key}{hint}")
         kwargs[key] = _coerce(hints[key], value, source, prefix + key)
