@@ -6,6 +6,7 @@ Pure data code: it never imports the simulator. Clips must carry forward kinemat
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import yaml
 
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion, blend_frames, frame_arrays
+from motionprior.motion.validate import did_you_mean
 
 
 class MotionLibrary:
@@ -66,29 +68,66 @@ class MotionLibrary:
         return blend_frames(self._table, g0, g0 + 1, a, cycles[:, None] * self._cycle[clips])
 
 
+_MANIFEST_KEYS = ("motions",)
+_ENTRY_KEYS = ("file", "weight")
+
+
 def read_manifest(path: str | Path) -> list[tuple[str, float]]:
     """A YAML manifest: `motions: [{file: PATH_OR_BUILTIN_NAME, weight: 1.0}, ...]`.
 
-    Relative file paths are resolved against the manifest's folder.
+    Strict: unknown keys (a misspelt `weigth:`) are errors naming the key and the closest known
+    one; `file` is a non-empty string, `weight` (default 1) a finite number >= 0, not a bool,
+    and not every weight is 0. Relative file paths are resolved against the manifest's folder.
     """
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise MotionFileError(path, "file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise MotionFileError(path, f"cannot read file ({e.__class__.__name__})") from None
     except yaml.YAMLError as e:
         raise MotionFileError(path, f"invalid YAML ({e.__class__.__name__})") from None
-    items = data.get("motions") if isinstance(data, dict) else None
+    except (ValueError, TypeError, RecursionError) as e:  # e.g. a date like 2020-13-45
+        raise MotionFileError(path, f"invalid YAML ({e.__class__.__name__}: {e})") from None
+    if not isinstance(data, dict):
+        got = "an empty file" if data is None else f"a {type(data).__name__}"
+        raise MotionFileError(path, f"manifest must be a mapping with a 'motions' list, got {got}")
+    for key in data:
+        if key not in _MANIFEST_KEYS:
+            raise MotionFileError(path, f"unknown key {key!r}{did_you_mean(key, _MANIFEST_KEYS)}"
+                                  "; a manifest has only 'motions'")
+    items = data.get("motions")
     if not isinstance(items, list) or not items:
-        raise MotionFileError(path, "manifest needs a non-empty 'motions' list")
+        got = type(items).__name__ if items is not None else "nothing"
+        raise MotionFileError(path, f"manifest needs a non-empty 'motions' list, got {got}")
     out = []
     for i, item in enumerate(items):
-        if not isinstance(item, dict) or "file" not in item:
-            raise MotionFileError(path, f"motions[{i}] needs a 'file' entry")
-        weight = item.get("weight", 1.0)
-        if not isinstance(weight, (int, float)) or weight < 0:
-            raise MotionFileError(path, f"motions[{i}] weight must be a non-negative number")
-        f = str(item["file"])
-        resolved = path.parent / f
-        out.append((str(resolved) if resolved.exists() else f, float(weight)))
+        out.append(_manifest_entry(path, i, item))
+    if not any(w > 0 for _, w in out):
+        raise MotionFileError(path, "every motion has weight 0; at least one must be positive")
     return out
+
+
+def _manifest_entry(path: Path, i: int, item: object) -> tuple[str, float]:
+    where = f"motions[{i}]"
+    if not isinstance(item, dict):
+        raise MotionFileError(path, f"{where} must be a mapping like {{file: walk, weight: 1}}, "
+                              f"got {type(item).__name__} {item!r:.40}")
+    for key in item:
+        if key not in _ENTRY_KEYS:
+            raise MotionFileError(path, f"{where}: unknown key {key!r}"
+                                  f"{did_you_mean(key, _ENTRY_KEYS)}; entries have file, weight")
+    if "file" not in item:
+        raise MotionFileError(path, f"{where} needs a 'file' entry")
+    f = item["file"]
+    if not isinstance(f, str) or not f.strip() or "\0" in f:
+        raise MotionFileError(path, f"{where} file must be a non-empty path or clip name, got "
+                              f"{type(f).__name__} {f!r:.40}")
+    weight = item.get("weight", 1.0)
+    if (isinstance(weight, bool) or not isinstance(weight, (int, float))
+            or not math.isfinite(weight) or weight < 0):
+        raise MotionFileError(path, f"{where} weight must be a finite non-negative number, got "
+                              f"{type(weight).__name__} {weight!r:.40}")
+    resolved = path.parent / f
+    return (str(resolved) if resolved.exists() else f, float(weight))

@@ -43,9 +43,13 @@ class Motion:
             raise ValueError(f"{self.name}: a clip needs at least 2 frames, got {t}")
         if not (np.isfinite(self.fps) and self.fps > 0):
             raise ValueError(f"{self.name}: fps must be positive, got {self.fps}")
+        # ValueError here is a programming error: loaders validate files first
+        # (motion.validate) and raise MotionFileError naming the file instead.
         for arr in (self.root_pos, self.root_quat, self.joint_pos):
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{self.name}: NaN or inf in the frames")
+        if not np.all(np.linalg.norm(self.root_quat, axis=1) >= Q.MIN_NORM):
+            raise ValueError(f"{self.name}: zero-norm or denormal root quaternion")
 
     @property
     def num_frames(self) -> int:

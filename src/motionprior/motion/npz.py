@@ -9,22 +9,27 @@ crash or a failed validation never leaves a half-written clip under the final na
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
+from numpy.lib import format as npy_format
 
 from motionprior.characters.humanoid28 import NUM_DOF
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion
+from motionprior.motion.validate import MAX_FRAMES, check_fps, check_frames, file_errors
 
 FORMAT = "motionprior-motion"
 VERSION = 1
 KEYS = ("format", "version", "name", "source", "fps", "loop", "root_pos", "root_quat",
         "joint_pos", "fixes")
-_QUAT_NORM_TOL = 1e-3
+# An archive member may hold at most the largest clip's joint_pos (+ the .npy header): a
+# compressed member that inflates beyond it (a zip bomb) is refused before it is read.
+MAX_MEMBER_BYTES = MAX_FRAMES * NUM_DOF * 8 + 4096
 
 
 def save_npz(motion: Motion, path: str | Path) -> Path:
@@ -71,27 +76,56 @@ def _frames(path: Path, data: dict[str, np.ndarray], key: str, width: int) -> np
     return arr.astype(np.float64)
 
 
+def _check_member(path: Path, archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
+    """Refuse a member before numpy allocates for it: one that inflates beyond the largest
+    clip (zipfile never reads past the declared size), or whose .npy header claims more data
+    than the member holds (numpy would allocate the claimed size first)."""
+    if info.file_size > MAX_MEMBER_BYTES:
+        raise MotionFileError(path, f"member {info.filename!r} inflates to {info.file_size} "
+                              f"bytes; more than {MAX_MEMBER_BYTES} is refused")
+    with archive.open(info) as f:
+        version = npy_format.read_magic(f)
+        if version not in ((1, 0), (2, 0)):
+            raise MotionFileError(path, f"member {info.filename!r} has .npy version {version}")
+        read = (npy_format.read_array_header_1_0 if version == (1, 0)
+                else npy_format.read_array_header_2_0)
+        shape, _, dtype = read(f)
+    if math.prod(shape) * dtype.itemsize > info.file_size:
+        raise MotionFileError(path, f"member {info.filename!r} claims shape {shape} of "
+                              f"{dtype}, more than its {info.file_size} bytes")
+
+
 def _read(path: Path) -> dict[str, np.ndarray]:
     try:
-        z = np.load(path, allow_pickle=False)
-        if not isinstance(z, np.lib.npyio.NpzFile):
-            raise MotionFileError(path, "not an .npz archive (a single .npy array)")
-        with z:
-            names = set(z.files)
-            missing = [k for k in KEYS if k not in names]
-            if missing:
-                raise MotionFileError(path, f"not a {FORMAT} file: missing keys {missing}")
-            extra = sorted(names - set(KEYS))
-            if extra:
-                raise MotionFileError(path, f"unexpected keys {extra} for {FORMAT} v{VERSION}")
-            return {k: z[k] for k in KEYS}
+        # Opened here, not by np.load: numpy leaks its own handle when the zip is corrupt.
+        with path.open("rb") as f:
+            head = f.read(6)
+            # np.load guesses by content; say what the file is instead of what numpy tried
+            if head.startswith(b"\x93NUMPY"):
+                raise MotionFileError(path, "not an .npz archive (a single .npy array)")
+            if not head.startswith(b"PK"):
+                raise MotionFileError(path, "not a readable .npz archive (" +
+                                      ("empty file)" if not head else "not a zip file)"))
+            f.seek(0)
+            with np.load(f, allow_pickle=False) as z:
+                names = set(z.files)
+                missing = [k for k in KEYS if k not in names]
+                if missing:
+                    raise MotionFileError(path, f"not a {FORMAT} file: missing keys {missing}")
+                extra = sorted(names - set(KEYS))
+                if extra:
+                    raise MotionFileError(path, f"unexpected keys {extra} for {FORMAT} "
+                                          f"v{VERSION}")
+                for info in z.zip.infolist():
+                    _check_member(path, z.zip, info)
+                return {k: z[k] for k in KEYS}
     except MotionFileError:
         raise
     except FileNotFoundError:
         raise MotionFileError(path, "file not found") from None
     except ValueError as e:  # object arrays need pickles, which are refused
         raise MotionFileError(path, f"refusing to load: {e}") from None
-    except (OSError, zipfile.BadZipFile, EOFError) as e:
+    except Exception as e:  # BadZipFile, EOFError, OSError, bad compression, ...
         raise MotionFileError(path, f"not a readable .npz archive ({e.__class__.__name__})"
                               ) from None
 
@@ -109,9 +143,7 @@ def load_npz(path: str | Path) -> Motion:
                               f"{VERSION}); convert it again with this motionprior")
     name = _scalar(path, data, "name", "U")
     source = _scalar(path, data, "source", "U")
-    fps = float(_scalar(path, data, "fps", "iuf"))
-    if not (np.isfinite(fps) and fps > 0):
-        raise MotionFileError(path, f"fps must be positive and finite, got {fps}")
+    fps = check_fps(path, _scalar(path, data, "fps", "iuf"))
     loop = _scalar(path, data, "loop", "b")
     root_pos = _frames(path, data, "root_pos", 3)
     root_quat = _frames(path, data, "root_quat", 4)
@@ -120,18 +152,14 @@ def load_npz(path: str | Path) -> Motion:
     if root_quat.shape[0] != t or joint_pos.shape[0] != t:
         raise MotionFileError(path, f"frame counts differ: root_pos {t}, root_quat "
                               f"{root_quat.shape[0]}, joint_pos {joint_pos.shape[0]}")
-    if t < 2:
-        raise MotionFileError(path, f"clip has {t} frame(s); at least 2 are needed")
-    norm_err = np.abs(np.linalg.norm(root_quat, axis=1) - 1.0)
-    if norm_err.max() > _QUAT_NORM_TOL:
-        raise MotionFileError(path, f"root_quat frame {int(np.argmax(norm_err))} is not a unit "
-                              "quaternion")
+    check_frames(path, fps, root_pos, root_quat, joint_pos)  # counts, bounds, unit quats
     try:
         fixes = json.loads(_scalar(path, data, "fixes", "U"))
     except json.JSONDecodeError as e:
         raise MotionFileError(path, f"'fixes' is not valid JSON: {e.msg}") from None
     if not isinstance(fixes, list) or not all(isinstance(f, str) for f in fixes):
         raise MotionFileError(path, "'fixes' must be a JSON list of strings")
-    return Motion(name=str(name), source=str(source), fps=fps, loop=bool(loop),
-                  root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos,
-                  fixes=tuple(fixes))
+    with file_errors(path):
+        return Motion(name=str(name), source=str(source), fps=fps, loop=bool(loop),
+                      root_pos=root_pos, root_quat=root_quat, joint_pos=joint_pos,
+                      fixes=tuple(fixes))

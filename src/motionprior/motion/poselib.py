@@ -22,7 +22,14 @@ import numpy._core.multiarray as _multiarray
 from numpy.lib import format as npy_format
 
 from motionprior.motion.errors import MotionFileError
-from motionprior.motion.quat import quat_conjugate, quat_mul, quat_normalize, quat_rotate
+from motionprior.motion.quat import (
+    MIN_NORM,
+    quat_conjugate,
+    quat_mul,
+    quat_normalize,
+    quat_rotate,
+)
+from motionprior.motion.validate import MAX_FRAMES, check_fps, file_errors
 
 __all__ = ["MotionFileError", "PoselibClip", "load_poselib", "read_poselib_dict"]
 
@@ -217,10 +224,7 @@ def _fps(path: Path, d: dict[str, Any]) -> float:
     arr = np.asarray(raw)
     if arr.dtype.kind not in "iuf" or arr.size != 1:
         raise MotionFileError(path, f"fps {raw!r} is not a number")
-    fps = float(arr.reshape(()))
-    if not np.isfinite(fps) or fps <= 0:
-        raise MotionFileError(path, f"fps must be positive and finite, got {fps}")
-    return fps
+    return check_fps(path, float(arr.reshape(())))
 
 
 def _skeleton(path: Path, d: dict[str, Any]) -> tuple[list[str], np.ndarray, np.ndarray]:
@@ -258,7 +262,7 @@ def load_poselib(path: str | Path) -> PoselibClip:
     path = Path(path)
     d = read_poselib_dict(path)
     kind = d.get("__name__", "SkeletonMotion")
-    if kind != "SkeletonMotion":
+    if not isinstance(kind, str) or kind != "SkeletonMotion":  # an array would compare per item
         raise MotionFileError(path, f"expected a SkeletonMotion, file holds {kind!r}")
     names, parents, offsets = _skeleton(path, d)
     num = len(names)
@@ -266,6 +270,9 @@ def load_poselib(path: str | Path) -> PoselibClip:
     rot = _array(path, d, "rotation", 3)
     if rot.shape[0] == 0:
         raise MotionFileError(path, "motion has zero frames")
+    if rot.shape[0] > MAX_FRAMES:
+        raise MotionFileError(path, f"motion has {rot.shape[0]} frames; more than {MAX_FRAMES} "
+                              "is refused")
     if rot.shape[1:] != (num, 4):
         raise MotionFileError(
             path, f"rotation has shape {rot.shape}, expected (T, {num}, 4) for {num} bodies"
@@ -276,7 +283,14 @@ def load_poselib(path: str | Path) -> PoselibClip:
         raise MotionFileError(
             path, f"root_translation has shape {root.shape}, expected ({frames}, 3)"
         )
-    norms = np.linalg.norm(rot, axis=-1)
+    with np.errstate(over="ignore"):  # a huge component: an inf norm, refused as not unit
+        norms = np.linalg.norm(rot, axis=-1)
+    weak = ~(norms >= MIN_NORM)  # zero or denormal: no direction to normalise to
+    if weak.any():
+        f, j = (int(i) for i in np.argwhere(weak)[0])
+        raise MotionFileError(
+            path, f"rotation quaternions are not unit length: frame {f} body {names[j]!r} is "
+            f"zero-norm or denormal (norm {norms[f, j]:.3g} < {MIN_NORM:g})")
     worst = float(np.max(np.abs(norms - 1.0)))
     if worst > _QUAT_NORM_TOL:
         raise MotionFileError(
@@ -288,9 +302,10 @@ def load_poselib(path: str | Path) -> PoselibClip:
     is_local = d["is_local"]
     if not isinstance(is_local, (bool, np.bool_)):
         raise MotionFileError(path, f"'is_local' must be a bool, got {is_local!r}")
-    quat = quat_normalize(_xyzw_to_wxyz(rot))
-    if not is_local:
-        quat = global_to_local(parents, quat)
+    with file_errors(path):
+        quat = quat_normalize(_xyzw_to_wxyz(rot))
+        if not is_local:
+            quat = global_to_local(parents, quat)
 
     return PoselibClip(
         name=path.stem,

@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+MIN_NORM = 1e-6
+"""Quaternions shorter than this (zero, denormal) have no direction to normalise to."""
+
+
+class QuaternionError(ValueError):
+    """A quaternion that cannot be normalised (zero-norm, denormal, NaN or inf)."""
+
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b."""
@@ -27,8 +34,18 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions; QuaternionError (a ValueError) where a norm is < MIN_NORM or not
+    finite, instead of silently returning NaN. Loaders check first and name the file."""
     q = np.asarray(q, dtype=np.float64)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    with np.errstate(over="ignore"):  # a huge component gives an inf norm, refused below
+        norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    bad = ~((norm >= MIN_NORM) & np.isfinite(norm))  # NaN fails both comparisons
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad[..., 0])[0])
+        at = f" at index {list(idx)}" if idx else ""
+        raise QuaternionError(f"quaternion{at} has norm {norm[idx][0]:.3g}: zero, denormal "
+                              f"(< {MIN_NORM:g}) or not finite")
+    return q / norm
 
 
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -25,6 +25,7 @@ from motionprior.motion.deepmimic import ball_to_hinges, fold_into_limits
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion
 from motionprior.motion.poselib import PoselibClip
+from motionprior.motion.validate import check_frames, file_errors
 
 # Offsets are the skeleton's bone lengths; a file whose bones differ would convert to a
 # different pose, so anything beyond float32 rounding of the shipped files is refused.
@@ -60,16 +61,19 @@ def poselib_to_motion(clip: PoselibClip, source: str | Path | None = None) -> Mo
     check_amp_skeleton(clip, path)
     if clip.num_frames < 2:
         raise MotionFileError(path, f"clip has {clip.num_frames} frame; at least 2 are needed")
-    rot = Q.quat_normalize(clip.local_rotation)
-    joint_pos = np.zeros((clip.num_frames, NUM_DOF))
-    slices = dof_slices()
-    for j, body in enumerate(BODIES):
-        if body.joint_type == "ball":
-            joint_pos[:, slices[body.joint]] = ball_to_hinges(rot[:, j])
-        elif body.joint_type == "hinge":
-            # Any swing off the hinge axis is dropped; the conversion floor measures that loss.
-            angle = np.unwrap(Q.twist_angle(rot[:, j], np.array(REVOLUTE_AXIS)))
-            joint_pos[:, slices[body.joint]] = angle[:, None]
-    return Motion(name=clip.name, source=str(path), fps=float(clip.fps), loop=False,
-                  root_pos=np.array(clip.root_translation, dtype=np.float64),
-                  root_quat=rot[:, 0].copy(), joint_pos=fold_into_limits(joint_pos))
+    with file_errors(path):  # a clip built by hand (not by load_poselib) may still be bad
+        rot = Q.quat_normalize(clip.local_rotation)
+        joint_pos = np.zeros((clip.num_frames, NUM_DOF))
+        slices = dof_slices()
+        for j, body in enumerate(BODIES):
+            if body.joint_type == "ball":
+                joint_pos[:, slices[body.joint]] = ball_to_hinges(rot[:, j])
+            elif body.joint_type == "hinge":
+                # Any swing off the hinge axis is dropped; the conversion floor measures it.
+                angle = np.unwrap(Q.twist_angle(rot[:, j], np.array(REVOLUTE_AXIS)))
+                joint_pos[:, slices[body.joint]] = angle[:, None]
+        root_pos = np.array(clip.root_translation, dtype=np.float64)
+        joint_pos = fold_into_limits(joint_pos)
+        check_frames(path, clip.fps, root_pos, rot[:, 0], joint_pos)
+        return Motion(name=clip.name, source=str(path), fps=float(clip.fps), loop=False,
+                      root_pos=root_pos, root_quat=rot[:, 0].copy(), joint_pos=joint_pos)

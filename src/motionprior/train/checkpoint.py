@@ -7,7 +7,6 @@ plain containers only, and the config as YAML text (never a pickled object).
 from __future__ import annotations
 
 import pickle
-import zipfile
 from pathlib import Path
 
 import torch
@@ -15,7 +14,7 @@ import torch
 from motionprior.errors import InputFileError
 from motionprior.rl.networks import ActorCritic
 from motionprior.rl.ppo import build_policy
-from motionprior.train.config import TrainConfig, config_from_yaml
+from motionprior.train.config import ConfigError, TrainConfig, config_from_yaml
 
 FORMATS = ("motionprior-checkpoint", "motionprior-policy")
 
@@ -39,15 +38,29 @@ def load_checkpoint(path: Path) -> dict:
     if not path.is_file():
         raise CheckpointError(path, "checkpoint not found")
     try:
+        with path.open("rb") as f:
+            head = f.read(2)
+    except OSError as e:
+        raise CheckpointError(path, f"cannot read file ({e.__class__.__name__})") from None
+    # torch.save writes a zip archive (legacy: a pickle, protocol >= 2); anything else is not
+    # a checkpoint, and is said so rather than reported as a refused pickle opcode.
+    if head != b"PK" and head[:1] != b"\x80":
+        raise CheckpointError(path, "not a torch checkpoint ("
+                              + ("empty file)" if not head else "neither a zip nor a pickle)"))
+    try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
-        lines = [x for x in str(e).splitlines() if "Unsupported" in x or "error:" in x]
+        lines = [x for x in str(e).splitlines() if "unsupported" in x.lower() or "error:" in x]
         why = lines[-1].split("error:")[-1].strip()[:120] if lines else "unsafe content"
         raise CheckpointError(path, f"refused by weights_only loading ({why})") from None
-    except (RuntimeError, EOFError, zipfile.BadZipFile, ValueError, OSError) as e:
+    except Exception as e:  # truncated zip, garbage bytes, an .npz renamed: all the file's fault
         raise CheckpointError(path, f"not a readable checkpoint (truncated or not a torch "
                                     f"file: {e.__class__.__name__})") from None
-    if not isinstance(state, dict) or state.get("format") not in FORMATS:
+    if not isinstance(state, dict):
+        raise CheckpointError(path, f"not a motionprior checkpoint (holds a "
+                                    f"{type(state).__name__}, not a dict)")
+    fmt = state.get("format")
+    if not isinstance(fmt, str) or fmt not in FORMATS:  # a tensor would compare per element
         raise CheckpointError(path, "not a motionprior checkpoint (no 'format' key of ours)")
     if not isinstance(state.get("config"), str) or not isinstance(state.get("trainer"), dict):
         raise CheckpointError(path, "checkpoint lacks its 'config' text or 'trainer' state")
@@ -55,8 +68,10 @@ def load_checkpoint(path: Path) -> dict:
     if not isinstance(t.get("ppo"), dict) or not isinstance(t["ppo"].get("policy"), dict):
         raise CheckpointError(path, "checkpoint lacks the policy's weights")
     for key in ("samples", "iteration"):
-        if isinstance(t.get(key), bool) or not isinstance(t.get(key), int):
-            raise CheckpointError(path, f"checkpoint's trainer.{key} is not an integer")
+        value = t.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise CheckpointError(path, f"checkpoint's trainer.{key} is not a non-negative "
+                                        f"integer (got {value!r:.40})")
     return state
 
 
@@ -68,28 +83,63 @@ def resolve_checkpoint(target: Path) -> Path:
     return target
 
 
+def checkpoint_config(state: dict, path: Path) -> TrainConfig:
+    """The config recorded in a loaded checkpoint."""
+    try:
+        return config_from_yaml(state["config"], path)
+    except ConfigError as e:  # "PATH: its config: problem", so the path is the file's own
+        raise CheckpointError(path, f"its config: {e.problem}") from None
+
+
 def load_policy(target: Path) -> tuple[TrainConfig, dict, Path]:
     """(TrainConfig, checkpoint dict, checkpoint path) of a checkpoint or run folder."""
     path = resolve_checkpoint(Path(target))
     state = load_checkpoint(path)
-    return config_from_yaml(state["config"], f"{path} (its config)"), state, path
+    return checkpoint_config(state, path), state, path
 
 
 def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int, num_actions: int,
                            path: Path | str = "<checkpoint>") -> ActorCritic:
     """The trained actor-critic (with its observation normaliser) of a checkpoint, built by
-    PPO's own constructor."""
+    PPO's own constructor. The weights are checked against it first (names, shapes, dtypes,
+    finite values), so a mismatch names the tensor instead of surfacing as a torch error."""
     policy = build_policy(cfg.ppo, num_obs, num_actions)
     weights = state["trainer"]["ppo"]["policy"]
+    _check_weights(path, weights, policy.state_dict())
     try:
         policy.load_state_dict(weights)
-    except (RuntimeError, KeyError, TypeError) as e:
+    except Exception as e:  # backstop: _check_weights should leave nothing for torch to refuse
         first = str(e).strip().splitlines()[0] if str(e).strip() else e.__class__.__name__
         raise CheckpointError(path, f"policy weights do not fit the configured network "
                                     f"({first[:160]})") from None
-    if not all(torch.isfinite(v).all() for v in weights.values() if v.is_floating_point()):
-        raise CheckpointError(path, "policy weights contain NaN or inf")
     return policy.eval()
+
+
+def _check_weights(path: Path | str, weights: dict, expected: dict[str, torch.Tensor]) -> None:
+    fit = "policy weights do not fit the configured network"
+    bad = [k for k in weights if not isinstance(k, str)]
+    if bad:
+        raise CheckpointError(path, f"{fit}: key {bad[0]!r:.40} is not a tensor name")
+    missing = [k for k in expected if k not in weights]
+    extra = [k for k in weights if k not in expected]
+    if missing or extra:
+        parts = ([f"missing {', '.join(missing[:3])}"] if missing else []) + (
+            [f"unexpected {', '.join(extra[:3])}"] if extra else [])
+        raise CheckpointError(path, f"{fit} ({'; '.join(parts)})")
+    for key, want in expected.items():
+        got = weights[key]
+        if not isinstance(got, torch.Tensor):
+            raise CheckpointError(path, f"{fit}: {key} is a {type(got).__name__}, not a tensor")
+        if got.shape != want.shape:
+            raise CheckpointError(path, f"{fit}: {key} has shape {tuple(got.shape)}, expected "
+                                        f"{tuple(want.shape)}")
+        if got.is_floating_point() != want.is_floating_point() or got.is_complex():
+            raise CheckpointError(path, f"{fit}: {key} has dtype {got.dtype}, expected "
+                                        f"{want.dtype}")
+        if got.is_floating_point() and not bool(torch.isfinite(got).all()):
+            raise CheckpointError(path, f"policy weights contain NaN or inf (in {key})")
+        if key.endswith("obs_norm.var") and bool((got < 0).any()):
+            raise CheckpointError(path, f"policy weights: {key} has a negative variance")
 
 
 def export_policy(checkpoint: Path, out: Path) -> None:

@@ -84,7 +84,8 @@ def config_from_yaml(text: str, source: str | Path = "<config>") -> TrainConfig:
     """Inverse of `config_to_yaml`; `source` names the file in errors."""
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
+    except (yaml.YAMLError, ValueError, RecursionError) as e:
+        # ValueError: a malformed timestamp (seed: 2020-13-45); RecursionError: deep nesting
         raise ConfigError(source, f"invalid YAML ({e.__class__.__name__})") from None
     return from_dict(TrainConfig, data, source)
 

@@ -2,15 +2,25 @@
 
 from __future__ import annotations
 
+from motionprior.motion.errors import MotionFileError
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary, read_manifest
 from motionprior.sim.kinematics import with_kinematics
 
 
 def build_library(motion: str) -> MotionLibrary:
-    """A clip name/file, or a YAML manifest of clips with weights."""
-    if motion.endswith((".yaml", ".yml")):
-        items = read_manifest(motion)
-        return MotionLibrary([with_kinematics(load_motion(f)) for f, _ in items],
-                             [w for _, w in items])
-    return MotionLibrary([with_kinematics(load_motion(motion))])
+    """A clip name/file, or a YAML manifest of clips with weights. A bad clip of a manifest
+    is reported with the manifest and the entry that names it."""
+    if not motion.endswith((".yaml", ".yml")):
+        return MotionLibrary([with_kinematics(load_motion(motion))])
+    items = read_manifest(motion)
+    clips = []
+    for i, (f, _) in enumerate(items):
+        try:
+            clips.append(with_kinematics(load_motion(f)))
+        except MotionFileError as e:
+            raise MotionFileError(motion, f"motions[{i}]: {e}") from None
+    try:
+        return MotionLibrary(clips, [w for _, w in items])
+    except ValueError as e:
+        raise MotionFileError(motion, str(e)) from None

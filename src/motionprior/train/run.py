@@ -8,13 +8,17 @@ import math
 import time
 from pathlib import Path
 
-from motionprior.train.checkpoint import export_policy, load_checkpoint, save_checkpoint
+from motionprior.train.checkpoint import (
+    checkpoint_config,
+    export_policy,
+    load_checkpoint,
+    save_checkpoint,
+)
 from motionprior.train.config import (
     ConfigError,
     TrainConfig,
     apply_overrides,
     config_diff,
-    config_from_yaml,
     config_to_yaml,
     read_config,
 )
@@ -59,7 +63,7 @@ def resume_config(run: Path, overrides: tuple[str, ...] = ()) -> tuple[TrainConf
     """The configuration a resume of `run` continues: the one recorded in its last checkpoint
     (config.yaml must agree with it), changed only by explicit `FIELD=VALUE` overrides."""
     state = load_checkpoint(run / "last.pt")
-    recorded = config_from_yaml(state["config"], f"{run / 'last.pt'} (its config)")
+    recorded = checkpoint_config(state, run / "last.pt")
     edited = config_diff(recorded, read_config(run / "config.yaml"))
     if edited:
         raise ConfigError(run / "config.yaml", f"differs from the checkpoint's config in "
@@ -83,7 +87,7 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
     out.mkdir(parents=True, exist_ok=True)
     if resume:
         state = load_checkpoint(out / "last.pt")
-        recorded = config_from_yaml(state["config"], f"{out / 'last.pt'} (its config)")
+        recorded = checkpoint_config(state, out / "last.pt")
         changed = sorted(config_diff(recorded, cfg))
         unasked = sorted(set(changed) - set(overrides or {}))
         if unasked:
