@@ -1,0 +1,46 @@
+"""Fixed-seed 3-iteration trainings -> a hash of every parameter and buffer (behaviour check).
+
+    python scripts/behaviour_hash.py
+
+Prints one line per configuration (plain AMP; hierarchical + adaptive on the heading task;
+tracking): a refactor that claims no change of behaviour must leave every hash as it was.
+Recorded before issue 10's refactor (commit 4af625d) and after it: c0da4a47eb9f4472,
+c3cf43f2e36bae82, 2d46f3b317a14483.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+from motionprior.amp.weighting import WeightingConfig
+from motionprior.env.imitation import EnvConfig
+from motionprior.env.tasks import TaskConfig
+from motionprior.train.config import TrainConfig
+from motionprior.train.data import build_library
+from motionprior.train.trainer import Trainer
+
+
+def run(variant: str, task: str, rule: str, reward: str = "amp") -> tuple[str, float]:
+    heading = task != "none"
+    cfg = TrainConfig(motion="walk", reward=reward, variant=variant, num_steps=8, seed=3,
+                      torch_threads=1,
+                      env=EnvConfig(num_envs=32, nthread=1, task=TaskConfig(name=task)),
+                      weighting=WeightingConfig(rule=rule, w_task=0.5 if heading else 0.0,
+                                                w_style=0.5 if heading else 1.0))
+    trainer = Trainer(cfg, build_library("walk"))
+    for _ in range(3):
+        metrics = trainer.iterate()
+    h = hashlib.sha256()
+    modules = [trainer.ppo.policy] + ([t.disc for t in trainer.prior.terms]
+                                      if trainer.prior else [])
+    for module in modules:
+        for k, v in module.state_dict().items():
+            h.update(k.encode())
+            h.update(v.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()[:16], metrics["reward/total"]
+
+
+if __name__ == "__main__":
+    for args in [("amp", "none", "fixed"), ("hierarchical", "heading", "adaptive"),
+                 ("amp", "none", "fixed", "tracking")]:
+        print(*args, *run(*args))
