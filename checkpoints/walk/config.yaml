@@ -4,21 +4,21 @@ variant: amp
 global_window: 10
 beta: 0.5
 num_steps: 16
-max_samples: 100000000
-max_minutes: 90.0
-disc_steps: 2
-eval_every: 20
+max_samples: 16000000
+max_minutes: 0.0
+eval_every: 25
 eval_episodes: 16
-eval_seconds: 10.0
-checkpoint_every: 20
+eval_seconds: 20.0
+eval_seed: 100
+checkpoint_every: 25
 seed: 0
 device: cpu
-torch_threads: 1
+torch_threads: 0
 env:
-  num_envs: 512
+  num_envs: 256
   policy_hz: 30.0
   physics_hz: 120.0
-  nthread: 1
+  nthread: 0
   episode_s: 10.0
   rsi_prob: 0.5
   termination_height: 0.3
@@ -74,7 +74,7 @@ disc:
   normalize_inputs: true
   replay_size: 100000
   batch_size: 512
-  steps_per_iter: 10
+  steps_per_iter: 2
 weighting:
   rule: fixed
   w_task: 0.0

@@ -1,0 +1,30 @@
+"""The README's published numbers are generated, not typed: its results table is exactly what
+`motionprior eval ... --markdown` renders from the committed evaluation."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from motionprior.train.evaluation import eval_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_readme_walk_table_is_the_committed_evaluation() -> None:
+    result = json.loads((ROOT / "checkpoints" / "walk" / "eval.json").read_text())
+    table = eval_markdown(result)
+    assert table in (ROOT / "README.md").read_text()
+    # the shipped walk meets its bar on seeds disjoint from the selection's
+    assert result["eval_seed"] != result["selection_seed"]
+    assert result["episodes"] == 32 and result["seconds_cap"] == 20.0
+    assert result["fall_rate"] == 0.0 and result["dtw_pose_error_m"] <= 0.05
+    assert len(result["provenance"]["segments"]) == 1
+
+
+def test_shipped_provenance_is_one_clean_segment() -> None:
+    segments = json.loads((ROOT / "checkpoints" / "walk" / "provenance.json").read_text())
+    (seg,) = segments["segments"]
+    assert seg["dirty"] is False and seg["start_iteration"] == 0
+    assert seg["command"][1:] == ["train", "--preset", "walk-ship", "--out", "runs/walk-ship",
+                                  "--no-progress"]
