@@ -14,7 +14,19 @@ import ast
 import sys
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parents[1] / "src" / "motionprior"
+
+def _source() -> Path:
+    """The checkout's source tree, else the installed package (a `pip install .`)."""
+    here = Path(__file__).resolve().parents[1] / "src" / "motionprior"
+    if here.is_dir():
+        return here
+    import importlib.util
+
+    spec = importlib.util.find_spec("motionprior")
+    return Path(spec.origin).parent
+
+
+SRC = _source()
 FORBIDDEN = {("amp", "rl"), ("rl", "amp"), ("motion", "eval"), ("motion", "env"),
              ("motion", "sim")}
 MAX_LINES = 400

@@ -200,8 +200,9 @@ def test_cli_error_through_entry_point(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "motionprior.cli.main", "motion", "info",
                            str(missing)], capture_output=True, text=True)
     assert proc.returncode == 2
-    assert proc.stderr.splitlines() == [
-        f"error: {missing}: not a file or built-in clip (see motionprior motion list)"]
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith(f"error: {missing}: not a file or built-in clip (see motionprior "
+                           "motion list)")
 
 
 # --------------------------------------------------------------------------- happy paths
@@ -210,8 +211,11 @@ def test_cli_error_through_entry_point(tmp_path: Path) -> None:
 def test_list_shows_walk(capsys) -> None:
     assert main(["motion", "list"]) == 0
     rows = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()[1:]}
+    from motionprior.motion.io import pybullet_clips
+
     assert rows["walk"][1] == "39" and rows["walk"][-1] == "yes"
-    assert len(rows) == 15
+    # the 4 packaged clips, or all 15 DeepMimic clips with the optional pybullet wheel
+    assert len(rows) == (15 if pybullet_clips() else 4)
 
 
 def test_list_folder(tmp_path: Path, capsys) -> None:

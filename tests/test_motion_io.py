@@ -83,8 +83,11 @@ def test_resolve_prefers_files_then_builtins(tmp_path: Path, monkeypatch) -> Non
 def test_resolve_unknown_name() -> None:
     with pytest.raises(MotionFileError) as err:
         resolve_motion("no_such_clip")
-    assert str(err.value) == ("no_such_clip: not a file or built-in clip "
-                              "(see motionprior motion list)")
+    plain = "no_such_clip: not a file or built-in clip (see motionprior motion list)"
+    if mio.pybullet_clips():
+        assert str(err.value) == plain
+    else:  # without the optional clips, the line says where more come from
+        assert str(err.value) == f"{plain}; {mio.NO_PYBULLET}"
 
 
 def test_resolve_folder_is_not_a_file(tmp_path: Path) -> None:
@@ -199,7 +202,7 @@ def test_load_npz_garbage(tmp_path: Path, content: bytes) -> None:
 
 def test_list_builtins() -> None:
     entries = {e.name: e for e in list_clips()}
-    assert set(entries) == BUILTINS
+    assert set(entries) == (BUILTINS if mio.pybullet_clips() else PACKAGED)
     walk = entries["walk"]
     assert walk.error is None and walk.frames == 39 and walk.loop
     assert walk.duration == pytest.approx(38 / walk.fps)
