@@ -28,3 +28,16 @@ def test_shipped_provenance_is_one_clean_segment() -> None:
     assert seg["dirty"] is False and seg["start_iteration"] == 0
     assert seg["command"][1:] == ["train", "--preset", "walk-ship", "--out", "runs/walk-ship",
                                   "--no-progress"]
+
+
+def test_eval_refuses_the_selection_seed(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    policy = ROOT / "checkpoints" / "walk" / "policy.pt"
+    p = subprocess.run([sys.executable, "-m", "motionprior.cli.main", "eval", str(policy),
+                        "--seed", "100", "--episodes", "1", "--seconds", "0.5", "--out",
+                        str(tmp_path / "e.json")], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "seed 100 is the seed that selected best.pt" in p.stderr
+    assert not (tmp_path / "e.json").exists()
