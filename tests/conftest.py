@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import torch
 
 
 @pytest.fixture(scope="session")
@@ -20,3 +21,13 @@ def shared_data() -> Path:
 def device() -> str:
     """Tests run on CPU; the device is a fixture so GPU runs can override it in one place."""
     return "cpu"
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """One torch thread for a module: tiny networks build in 3 ms on one thread, 600 ms when
+    torch's pool fights a busy CPU."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

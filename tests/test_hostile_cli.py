@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from hostile_cases import (
     CASES,
     MANIFEST,
@@ -29,14 +28,7 @@ from motionprior.errors import InputFileError
 from motionprior.train.checkpoint import save_checkpoint
 from motionprior.train.config import TrainConfig, read_config
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny policies build in 3 ms on one thread, 600 ms when torch's pool fights a busy CPU."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 # --------------------------------------------------------------------------- CLI

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from hostile_cases import (
     CASES,
     CONFIG,
@@ -44,14 +43,7 @@ from motionprior.motion.poselib import load_poselib
 from motionprior.motion.retarget import poselib_to_motion
 from motionprior.train.config import TrainConfig, read_config
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_torch_thread():
-    """Tiny policies build in 3 ms on one thread, 600 ms when torch's pool fights a busy CPU."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _assert_one_line(err: BaseException, path: Path, words: str) -> None:
