@@ -12,7 +12,7 @@ import tyro
 
 from motionprior.eval.report import write_report
 from motionprior.motion.errors import MotionFileError
-from motionprior.train.config import TrainConfig, config_from_yaml
+from motionprior.train.config import TrainConfig
 from motionprior.train.presets import preset_config
 
 VARIANTS = ("tracking", "amp", "adaptive", "hierarchical", "adaptive-hierarchical")
@@ -87,7 +87,7 @@ def main(argv: list[str]) -> int:
     Resumable: finished runs are skipped and interrupted ones resumed."""
     from motionprior.train.data import build_library
     from motionprior.train.evaluation import evaluate_checkpoint
-    from motionprior.train.run import run_training
+    from motionprior.train.run import resume_config, run_training
 
     args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]
@@ -120,7 +120,7 @@ def main(argv: list[str]) -> int:
                 cfg = run_config(variant, args.task, seed, args)
                 resume = (run / "last.pt").exists()
                 if resume:
-                    cfg = config_from_yaml((run / "config.yaml").read_text())
+                    cfg, _ = resume_config(run)  # exactly the recorded configuration
                     print(f"{run.name}: resuming")
                 run_training(cfg, run, resume=resume, progress=sys.stdout.isatty())
                 evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds,
