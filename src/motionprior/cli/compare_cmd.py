@@ -87,7 +87,7 @@ def main(argv: list[str]) -> int:
     Resumable: finished runs are skipped and interrupted ones resumed."""
     from motionprior.train.data import build_library
     from motionprior.train.evaluation import evaluate_checkpoint
-    from motionprior.train.run import resume_config, run_training
+    from motionprior.train.run import resume_training, run_training
 
     args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
     variants = [v.strip() for v in args.variants.split(",") if v.strip()]
@@ -117,12 +117,12 @@ def main(argv: list[str]) -> int:
             if done.exists():
                 print(f"{run.name}: finished, skipped")
             else:
-                cfg = run_config(variant, args.task, seed, args)
-                resume = (run / "last.pt").exists()
-                if resume:
-                    cfg, _ = resume_config(run)  # exactly the recorded configuration
+                if (run / "last.pt").exists():  # exactly the recorded configuration
                     print(f"{run.name}: resuming")
-                run_training(cfg, run, resume=resume, progress=sys.stdout.isatty())
+                    resume_training(run, progress=sys.stdout.isatty())
+                else:
+                    run_training(run_config(variant, args.task, seed, args), run,
+                                 progress=sys.stdout.isatty())
                 evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds,
                                     (args.motion, *args.reference), done,
                                     motion_override=args.motion)

@@ -13,7 +13,7 @@ import tyro
 from motionprior.errors import InputFileError
 from motionprior.train.config import TrainConfig, read_config
 from motionprior.train.presets import PRESETS, preset_config
-from motionprior.train.run import resume_config, run_training
+from motionprior.train.run import resume_training, run_training
 
 
 def _split_option(argv: list[str], flag: str) -> tuple[str | None, list[str]]:
@@ -97,8 +97,7 @@ def train_main(argv: list[str]) -> int:
                   f"field use --override FIELD=VALUE (got {' '.join(extra)})", file=sys.stderr)
             return 2
         try:
-            cfg, changed = resume_config(run, tuple(overrides))
-            return run_training(cfg, run, resume=True, progress=progress, overrides=changed)
+            return resume_training(run, tuple(overrides), progress=progress)
         except InputFileError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
@@ -113,7 +112,7 @@ def train_main(argv: list[str]) -> int:
     name = Path(config_file).stem if config_file else preset
     out = args.out or Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
     try:
-        return run_training(cfg, out, resume=False, progress=args.progress)
+        return run_training(cfg, out, progress=args.progress)
     except InputFileError as e:  # bad data or config: caught before the run folder exists
         print(f"error: {e}", file=sys.stderr)
         return 2

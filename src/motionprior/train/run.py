@@ -59,9 +59,15 @@ def _cut_metrics(path: Path, iteration: int) -> None:
     tmp.replace(path)
 
 
-def resume_config(run: Path, overrides: tuple[str, ...] = ()) -> tuple[TrainConfig, dict]:
-    """The configuration a resume of `run` continues: the one recorded in its last checkpoint
-    (config.yaml must agree with it), changed only by explicit `FIELD=VALUE` overrides."""
+def run_training(cfg: TrainConfig, out: Path, progress: bool = True) -> int:
+    """Train a new run into `out`."""
+    return _train(cfg, out, progress)
+
+
+def resume_training(run: Path, overrides: tuple[str, ...] = (), progress: bool = True) -> int:
+    """Continue `run` from its last checkpoint with the configuration recorded there
+    (config.yaml must agree with it), changed only by explicit `FIELD=VALUE` overrides; those
+    are recorded in the new provenance segment with the iteration where they took effect."""
     state = load_checkpoint(run / "last.pt")
     recorded = checkpoint_config(state, run / "last.pt")
     edited = config_diff(recorded, read_config(run / "config.yaml"))
@@ -69,16 +75,16 @@ def resume_config(run: Path, overrides: tuple[str, ...] = ()) -> tuple[TrainConf
         raise ConfigError(run / "config.yaml", f"differs from the checkpoint's config in "
                           f"{', '.join(sorted(edited))}; resume continues the recorded "
                           "configuration: restore the file and use --override FIELD=VALUE")
-    return apply_overrides(recorded, overrides)
+    cfg, changed = apply_overrides(recorded, overrides)
+    return _train(cfg, run, progress, state, changed)
 
 
-def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = True,
-                 overrides: dict | None = None) -> int:
-    """Train into `out`. With `resume`, continue from `out/last.pt` with the config recorded
-    in the run folder; `cfg` must then equal it, except for the `overrides` asked for (they
-    are recorded in the new provenance segment with the iteration where they took effect)."""
+def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = None,
+           overrides: dict | None = None) -> int:
+    """The run loop; `state` (a loaded last.pt) resumes from it."""
     from torch.utils.tensorboard import SummaryWriter
 
+    resume = state is not None
     library = build_library(cfg.motion)
     try:  # a config the trainer refuses (e.g. adaptive weighting without a task) is bad input
         trainer = Trainer(cfg, library)
@@ -86,13 +92,6 @@ def run_training(cfg: TrainConfig, out: Path, resume: bool, progress: bool = Tru
         raise ConfigError(out / "config.yaml" if resume else "the config", str(e)) from None
     out.mkdir(parents=True, exist_ok=True)
     if resume:
-        state = load_checkpoint(out / "last.pt")
-        recorded = checkpoint_config(state, out / "last.pt")
-        changed = sorted(config_diff(recorded, cfg))
-        unasked = sorted(set(changed) - set(overrides or {}))
-        if unasked:
-            raise ConfigError(out / "last.pt", f"resume would change {', '.join(unasked)} "
-                              "without --override")
         trainer.load_state_dict(state["trainer"])
         best = float(state.get("best", math.inf))
         elapsed0 = float(state.get("elapsed", 0.0))
