@@ -6,9 +6,17 @@ package (motion files, configs, manifests, checkpoints all raise it).
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["InputFileError"]
+__all__ = ["InputFileError", "closest"]
+
+
+def closest(key: object, names: Iterable[str]) -> str | None:
+    """The known name closest in spelling to a key that is not one (for "did you mean")."""
+    close = difflib.get_close_matches(str(key), list(names), n=1, cutoff=0.6)
+    return close[0] if close else None
 
 
 class InputFileError(ValueError):

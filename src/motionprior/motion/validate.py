@@ -11,7 +11,6 @@ value is refused before resampling, FK or the simulator see it.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from motionprior.characters.humanoid28 import HINGES, NUM_DOF
+from motionprior.errors import closest
 from motionprior.motion import quat as Q
 from motionprior.motion.errors import MotionFileError
 
@@ -63,8 +63,8 @@ def file_errors(path: str | Path) -> Iterator[None]:
 
 def did_you_mean(key: object, known: Iterable[str]) -> str:
     """' (did you mean 'x'?)' for the closest known key, or ''."""
-    close = difflib.get_close_matches(str(key), list(known), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    close = closest(key, known)
+    return f" (did you mean {close!r}?)" if close else ""
 
 
 def check_fps(path: str | Path, fps: float, what: str = "fps") -> float:

@@ -7,7 +7,6 @@ naming the file and the key (with the closest known key), never a silent default
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
 import types
@@ -21,7 +20,7 @@ import yaml
 from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.weighting import WeightingConfig
 from motionprior.env.imitation import EnvConfig
-from motionprior.errors import InputFileError
+from motionprior.errors import InputFileError, closest
 from motionprior.rl.ppo import PPOConfig
 
 
@@ -110,9 +109,9 @@ def suggest(key: str, names: list[str], nested: dict[str, list[str]] | None = No
         inner = suggest(rest, nested[head])
         if inner:
             return f"{head}.{inner}"
-    close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
+    close = closest(key, names)
     if close:
-        return close[0]
+        return close
     words = set(str(key).split("_"))
     shared = [(len(words & set(n.split("_"))), n) for n in names]
     best = max(shared, default=(0, None))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -69,7 +70,7 @@ def eval_markdown(result: dict) -> str:
             if prov else "no provenance recorded")
     wall = result.get("wall_clock_s")
     lines = [f"`{result['checkpoint']}`: {result['samples']:,} samples, "
-             + (f"{wall / 60:.0f} min of training, " if wall == wall and wall else "")
+             + (f"{wall / 60:.0f} min of training, " if wall and math.isfinite(wall) else "")
              + f"{made}. {result['episodes']} episodes of at most {result['seconds_cap']:g} s "
              f"from seeded random reference times (evaluation seed {result['eval_seed']}; "
              f"best.pt was selected on seed {result['selection_seed']}).", "",
