@@ -141,11 +141,17 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
             for k, v in m.items():
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     writer.add_scalar(k, v, trainer.samples)
-            if it % cfg.checkpoint_every == 0:
+            reached = bool(cfg.stop_at_dtw and "eval/fall_rate" in m and m["eval/fall_rate"] == 0
+                           and m["eval/dtw_pose_error_m"] <= cfg.stop_at_dtw)
+            if it % cfg.checkpoint_every == 0 and not reached:
                 save(out / "last.pt")
             bar.update(task, completed=trainer.samples, info=(
                 f"{m['sps/total']:,.0f} sps  ep {m['episode_length']:.0f}  "
                 f"r_S {m['reward/style']:.2f}"))
+            if reached:
+                print(f"stop: DTW {m['eval/dtw_pose_error_m']:.4f} m <= {cfg.stop_at_dtw} m "
+                      f"with no falls at {trainer.samples:,} samples")
+                break
     save(out / "last.pt")
     writer.close()
     # the slim deployable policy: the best checkpoint when evaluations chose one
