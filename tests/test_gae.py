@@ -54,8 +54,8 @@ def test_gae_hand_computed_termination_and_timeout(device: str) -> None:
     #   returns = [3.6+1.0, 0.205+2.0, -1.1+3.0] = [4.6, 2.205, 1.9]
     expected_adv = torch.tensor([[1.85, 3.6], [1.0, 0.205], [3.3, -1.1]])
     expected_ret = torch.tensor([[2.35, 4.6], [2.0, 2.205], [4.8, 1.9]])
-    torch.testing.assert_close(storage.advantages.cpu(), expected_adv)
-    torch.testing.assert_close(storage.returns.cpu(), expected_ret)
+    torch.testing.assert_close(storage.advantages[..., 0].cpu(), expected_adv)
+    torch.testing.assert_close(storage.returns[..., 0].cpu(), expected_ret)
 
 
 def test_overwriting_rewards_keeps_bootstrap(device: str) -> None:
@@ -79,8 +79,8 @@ def test_gamma_lam_one_without_dones_is_reward_to_go_plus_last_value(device: str
     storage.compute_returns(last.to(device), gamma=1.0, lam=1.0)
 
     reward_to_go = rewards.flip(0).cumsum(0).flip(0)
-    torch.testing.assert_close(storage.returns.cpu(), reward_to_go + last)
-    torch.testing.assert_close(storage.advantages.cpu(), reward_to_go + last - values)
+    torch.testing.assert_close(storage.returns[..., 0].cpu(), reward_to_go + last)
+    torch.testing.assert_close(storage.advantages[..., 0].cpu(), reward_to_go + last - values)
 
 
 def test_storage_guards_and_minibatches_cover_batch(device: str) -> None:

@@ -9,7 +9,14 @@ import torch
 
 from motionprior.nn.normalizer import RunningNorm
 from motionprior.rl.networks import ActorCritic
-from motionprior.rl.ppo import PPO, PPOConfig, bound_loss, clipped_surrogate, value_loss
+from motionprior.rl.ppo import (
+    PPO,
+    PPOConfig,
+    bound_loss,
+    clipped_surrogate,
+    standardized_mix,
+    value_loss,
+)
 
 
 class BanditVecEnv:
@@ -163,9 +170,10 @@ def test_process_env_step_bootstrap_and_stored_log_probs(device: str) -> None:
     s = ppo.storage
     v1 = ppo.policy.value(final_obs[1:2]).item()
     # Only env 1 timed out (env 3 was also terminated, which wins).
-    torch.testing.assert_close(s.bootstrap[0].cpu(), torch.tensor([0.0, 0.9 * v1, 0.0, 0.0]))
+    torch.testing.assert_close(s.bootstrap[0, :, 0].cpu(),
+                               torch.tensor([0.0, 0.9 * v1, 0.0, 0.0]))
     torch.testing.assert_close(s.dones[0].cpu(), torch.tensor([1.0, 1.0, 0.0, 1.0]))
-    torch.testing.assert_close(s.rewards[0], rewards)
+    torch.testing.assert_close(s.rewards[0, :, 0], rewards)
     torch.testing.assert_close(s.actions[0], actions)
     # Normaliser unchanged during the rollout, so re-evaluating reproduces the behaviour policy.
     assert ppo.policy.obs_norm.count.item() == 0
@@ -233,3 +241,52 @@ def test_ppo_learns_contextual_bandit(device: str) -> None:
     obs = torch.randn(4096, 4, device=device)
     greedy = env.reward(obs, ppo.act_inference(obs)).mean().item()
     assert greedy > 0.85, greedy
+
+
+def test_standardized_mix_by_hand_and_scale_free() -> None:
+    adv = torch.tensor([[1.0, 100.0], [3.0, 500.0], [2.0, 300.0]])
+    # channel 0: mean 2, std 1 -> (-1, 1, 0); channel 1: mean 300, std 200 -> (-1, 1, 0)
+    mixed = standardized_mix(adv, torch.tensor([0.25, 0.75]), standardize=True)
+    torch.testing.assert_close(mixed, torch.tensor([-1.0, 1.0, 0.0]), atol=1e-6, rtol=0)
+    rescaled = adv * torch.tensor([1.0, 1e3])  # a channel's scale does not change its say
+    torch.testing.assert_close(standardized_mix(rescaled, torch.tensor([0.25, 0.75]), True),
+                               mixed)
+    raw = standardized_mix(adv, torch.tensor([0.5, 2.0]), standardize=False)
+    torch.testing.assert_close(raw, torch.tensor([200.5, 1001.5, 601.0]))
+    one = torch.randn(50, 1)  # one channel of weight 1: exactly the plain standardisation
+    flat = one.flatten()
+    assert torch.equal(standardized_mix(one, torch.tensor([1.0]), True),
+                       (flat - flat.mean()) / (flat.std() + 1e-8))
+
+
+class TwoRewardBandit(BanditVecEnv):
+    """The bandit with a second reward channel on a 50x larger scale: obs-dependent so the
+    value heads have something to learn (channel 0: the bandit reward; channel 1:
+    50 (obs_0 + 1))."""
+
+    def step(self, actions: torch.Tensor):
+        final = self.obs
+        obs, r, term, trunc, _ = super().step(actions)
+        return obs, torch.stack((r, 50.0 * (final[:, 0] + 1.0)), -1), term, trunc, final
+
+
+def test_two_channel_ppo_learns_both_value_heads_and_the_policy(device: str) -> None:
+    torch.manual_seed(0)
+    env = TwoRewardBandit(256, device, seed=1)
+    ppo = PPO(_small_cfg(), 4, 2, 256, 8, device, torch.Generator(device=device).manual_seed(0),
+              channel_weights=(1.0, 0.0))  # only channel 0 steers the policy
+    assert ppo.policy.value(env.obs).shape == (256, 2)
+    first = None
+    for _ in range(60):
+        obs, reward = env.obs, 0.0
+        for _ in range(8):
+            obs, r, term, trunc, final = env.step(ppo.act(obs))
+            ppo.process_env_step(r, term, trunc, final)
+            reward += r[:, 0].mean().item() / 8
+        ppo.compute_returns(obs)
+        stats = ppo.update()
+        first = first if first is not None else (reward, stats)
+    assert {"value_loss/0", "value_loss/1", "explained_var/0", "explained_var/1"} <= set(stats)
+    assert stats["explained_var/1"] > 0.9 and first[1]["explained_var/1"] < 0.5
+    assert stats["value_loss/1"] < 0.1 * first[1]["value_loss/1"]
+    assert reward > first[0] + 0.1  # the policy still learns channel 0's bandit

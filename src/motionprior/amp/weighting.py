@@ -1,9 +1,18 @@
-"""How the task reward r_G and style reward r_S mix into the PPO reward.
+"""How the task reward r_G and style reward r_S enter PPO.
 
-Every rule is a small object with the same interface (Weighting): combine per-step rewards, and
-update once per PPO iteration from the iteration's mean rewards. The adaptive rules measure
-each objective by L = 1 - mean(r) with mean(r) clipped to [0, 1]: the task reward lies there, the
-style reward need not (bce x 2 reaches ~18), so L_S is 0 whenever mean(r_S) >= 1.
+Every rule is a small object with the same interface (`Weighting`): `combine` the per-step
+rewards into PPO's reward channels, `channel_weights` says how PPO weighs those channels'
+advantages, and `update` runs once per PPO iteration with the iteration's mean rewards.
+
+- fixed: one channel r = w_G r_G + w_S r_S (plain AMP).
+- adaptive (Adaptive AMP): one channel r = (1 - a) w_G r_G + a w_S r_S, a set from the two
+  objectives' relative losses (`RelativeLosses`).
+- normadv: two channels (r_G, r_S), each with its own value head and GAE, advantages
+  standardised per channel and then mixed w_G A_G + w_S A_S (CompositeMotion, Xu et al. 2023).
+
+Relative, not absolute, losses: the adversarial style reward has no fixed optimum (its level
+moves with the discriminator; the bce reward lies in [0, 18]), so an absolute L_S cannot be
+compared with L_G = 1 - r_G. Each objective is measured against its own recent history.
 """
 
 from __future__ import annotations
@@ -12,16 +21,24 @@ import math
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
+import torch
 from torch import Tensor
+
+_FLOOR = 1e-6  # mean rewards below this count as this (keeps ratios finite)
 
 
 class Weighting(Protocol):
+    channel_weights: tuple[float, ...]
+    """PPO's reward channels and the weights of their standardised advantages."""
+
     @property
     def alpha(self) -> float:
-        """Share of the style term in the mixed reward."""
+        """Share of the style term (the effective one for multi-channel rules)."""
         ...
 
-    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor: ...
+    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
+        """(T, N) rewards -> (T, N) for one channel, (T, N, C) for C > 1 channels."""
+        ...
 
     def update(self, mean_r_task: float | None, mean_r_style: float) -> None: ...
 
@@ -32,51 +49,65 @@ class Weighting(Protocol):
     def metrics(self) -> dict[str, float]: ...
 
 
-class _LossTracker:
-    """EMA of L_G = 1 - mean(r_G) and L_S = 1 - mean(r_S); the first update sets the EMA."""
+class RelativeLosses:
+    """Relative loss of each objective k (G: task, S: style) from its mean rewards:
 
-    def __init__(self, ema: float) -> None:
-        if not 0.0 <= ema < 1.0:
-            raise ValueError(f"ema must be in [0, 1), got {ema}")
-        self.ema = ema
-        self.l_task: float | None = None
-        self.l_style: float | None = None
+        m_k = EMA(mean r_k; ema)            recent level
+        b_k = EMA(mean r_k; baseline_ema)   running baseline (slower)
+        L_k = b_k / m_k
+
+    L_k is 1 while objective k holds its level, > 1 while it falls behind its baseline, < 1
+    while it improves: the inverse training rate of GradNorm against a running baseline rather
+    than the first iteration (the style reward of an untrained discriminator says nothing
+    about later levels). Scale-free: multiplying a reward by a constant leaves L_k unchanged.
+    The first update sets both EMAs."""
+
+    def __init__(self, ema: float = 0.9, baseline_ema: float = 0.99) -> None:
+        if not 0.0 <= ema < 1.0 or not 0.0 <= baseline_ema < 1.0:
+            raise ValueError(f"ema and baseline_ema must be in [0, 1), got {ema}, {baseline_ema}")
+        if baseline_ema < ema:
+            raise ValueError(f"baseline_ema ({baseline_ema}) must be >= ema ({ema}): the "
+                             "baseline is the slower average")
+        self.ema, self.baseline_ema = ema, baseline_ema
+        self.recent: dict[str, float] = {}
+        self.baseline: dict[str, float] = {}
 
     def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
-        self.l_task = self._smooth(self.l_task, mean_r_task)
-        self.l_style = self._smooth(self.l_style, mean_r_style)
+        for k, r in (("G", mean_r_task), ("S", mean_r_style)):
+            if r is None:
+                continue
+            r = max(float(r), _FLOOR)
+            for store, f in ((self.recent, self.ema), (self.baseline, self.baseline_ema)):
+                store[k] = r if k not in store else f * store[k] + (1.0 - f) * r
 
-    def _smooth(self, old: float | None, mean_r: float | None) -> float | None:
-        if mean_r is None:
-            return old
-        # clipped so that a reward scaled beyond [0, 1] (bce x 2) cannot make a loss negative
-        new = 1.0 - min(max(float(mean_r), 0.0), 1.0)
-        return new if old is None else self.ema * old + (1.0 - self.ema) * new
+    def loss(self, k: str) -> float:
+        """L_k (nan before the first update of objective k)."""
+        return self.baseline[k] / self.recent[k] if k in self.recent else math.nan
+
+    def state_dict(self) -> dict:
+        return {"recent": dict(self.recent), "baseline": dict(self.baseline)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.recent = {k: float(v) for k, v in state["recent"].items()}
+        self.baseline = {k: float(v) for k, v in state["baseline"].items()}
 
     def metrics(self) -> dict[str, float]:
-        nan = math.nan
-        return {
-            "L_G": nan if self.l_task is None else self.l_task,
-            "L_S": nan if self.l_style is None else self.l_style,
-        }
-
-
-def _check_bounds(alpha0: float, alpha_min: float, alpha_max: float) -> None:
-    if not 0.0 <= alpha_min <= alpha0 <= alpha_max <= 1.0:
-        raise ValueError(
-            f"need 0 <= alpha_min <= alpha0 <= alpha_max <= 1, "
-            f"got {alpha_min}, {alpha0}, {alpha_max}"
-        )
+        return {"L_G": self.loss("G"), "L_S": self.loss("S"),
+                "r_G_recent": self.recent.get("G", math.nan),
+                "r_S_recent": self.recent.get("S", math.nan)}
 
 
 class FixedWeighting:
-    """Plain AMP: r = w_G r_G + w_S r_S. r_task None means a style-only run."""
+    """Plain AMP: r = w_G r_G + w_S r_S. r_task None means a style-only run. The relative
+    losses are tracked for logging only (what an adaptive rule would see)."""
 
-    def __init__(self, w_task: float, w_style: float) -> None:
-        if w_task + w_style <= 0:
-            raise ValueError(f"w_task + w_style must be positive, got {w_task} + {w_style}")
+    channel_weights = (1.0,)
+
+    def __init__(self, w_task: float, w_style: float, losses: RelativeLosses | None = None):
+        if w_task < 0 or w_style < 0 or w_task + w_style <= 0:
+            raise ValueError(f"weights must be >= 0 with a positive sum, got {w_task}, {w_style}")
         self.w_task, self.w_style = w_task, w_style
-        self._losses = _LossTracker(ema=0.0)  # logging only: last iteration's raw losses
+        self.losses = losses or RelativeLosses()
 
     @property
     def alpha(self) -> float:
@@ -88,102 +119,118 @@ class FixedWeighting:
         return self.w_task * r_task + self.w_style * r_style
 
     def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
-        self._losses.update(mean_r_task, mean_r_style)
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict) -> None:
-        pass
-
-    def metrics(self) -> dict[str, float]:
-        return {"alpha": self.alpha, **self._losses.metrics()}
-
-
-@dataclass(frozen=True)
-class AdaptiveStep:
-    """alpha <- alpha + eta (L_S - L_G) / (L_S + L_G + eps): toward the worse objective,
-    by at most eta per iteration. This rule is ours (not from the AMP paper)."""
-
-    eta: float = 0.05
-    eps: float = 1e-8
-
-    def __call__(self, alpha: float, l_g: float, l_s: float) -> float:
-        return alpha + self.eta * (l_s - l_g) / (l_s + l_g + self.eps)
-
-
-@dataclass(frozen=True)
-class RatioStep:
-    """alpha <- ema alpha + (1 - ema) L_S / (L_S + L_G + eps). Also ours."""
-
-    ema: float = 0.9
-    eps: float = 1e-8
-
-    def __call__(self, alpha: float, l_g: float, l_s: float) -> float:
-        return self.ema * alpha + (1.0 - self.ema) * l_s / (l_s + l_g + self.eps)
-
-
-class AlphaWeighting:
-    """r = (1 - alpha) w_G r_G + alpha w_S r_S, alpha moved once per iteration by `step`.
-
-    L_G = 1 - mean(r_G) and L_S = 1 - mean(r_S) are EMA-smoothed (the first update sets the
-    EMA); `step` proposes the new alpha, which is clipped to [alpha_min, alpha_max].
-    """
-
-    def __init__(self, w_task: float, w_style: float, step: AdaptiveStep | RatioStep,
-                 alpha_min: float = 0.1, alpha_max: float = 0.9, ema: float = 0.9,
-                 alpha0: float = 0.5) -> None:
-        _check_bounds(alpha0, alpha_min, alpha_max)
-        self.w_task, self.w_style, self.step = w_task, w_style, step
-        self.alpha_min, self.alpha_max = alpha_min, alpha_max
-        self.alpha = alpha0
-        self.losses = _LossTracker(ema)
-        self.rule = "adaptive" if isinstance(step, AdaptiveStep) else "ratio"
-
-    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
-        # r_task is never None here: make_weighting refuses alpha rules without a task
-        a = self.alpha
-        return (1.0 - a) * self.w_task * r_task + a * self.w_style * r_style
-
-    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
         self.losses.update(mean_r_task, mean_r_style)
-        assert self.losses.l_task is not None and self.losses.l_style is not None
-        proposed = self.step(self.alpha, self.losses.l_task, self.losses.l_style)
-        self.alpha = min(max(proposed, self.alpha_min), self.alpha_max)
 
     def state_dict(self) -> dict:
-        return {"alpha": self.alpha, "L_G": self.losses.l_task, "L_S": self.losses.l_style}
+        return {"losses": self.losses.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.alpha = float(state["alpha"])
-        self.losses.l_task, self.losses.l_style = state["L_G"], state["L_S"]
+        if "losses" in state:  # checkpoints before the relative losses stored nothing
+            self.losses.load_state_dict(state["losses"])
 
     def metrics(self) -> dict[str, float]:
         return {"alpha": self.alpha, **self.losses.metrics()}
 
 
-def AdaptiveWeighting(w_task: float, w_style: float, eta: float = 0.05,  # noqa: N802
-                      alpha_min: float = 0.1, alpha_max: float = 0.9, ema: float = 0.9,
-                      alpha0: float = 0.5, eps: float = 1e-8) -> AlphaWeighting:
-    """Adaptive AMP's weighting: `AlphaWeighting` with the `AdaptiveStep` rule."""
-    return AlphaWeighting(w_task, w_style, AdaptiveStep(eta, eps), alpha_min, alpha_max, ema,
-                          alpha0)
+class AdaptiveWeighting:
+    """Adaptive AMP: r = (1 - a) w_G r_G + a w_S r_S, with once per iteration
+
+        a* = a0 L_S / (a0 L_S + (1 - a0) L_G)
+        a  <- clip(a + clip(a* - a, -eta, eta), a_min, a_max)
+
+    from the relative losses L_G, L_S (`RelativeLosses`). The objective that falls behind its
+    own baseline gains weight; when both hold their levels (L_G = L_S) the equilibrium is a0,
+    in the interior, whatever the two rewards' scales."""
+
+    channel_weights = (1.0,)
+
+    def __init__(self, w_task: float, w_style: float, losses: RelativeLosses | None = None,
+                 alpha0: float = 0.5, alpha_min: float = 0.1, alpha_max: float = 0.9,
+                 eta: float = 0.05) -> None:
+        if not 0.0 <= alpha_min <= alpha0 <= alpha_max <= 1.0 or not 0.0 < alpha0 < 1.0:
+            raise ValueError(f"need 0 <= alpha_min <= alpha0 <= alpha_max <= 1 and 0 < alpha0 "
+                             f"< 1, got {alpha_min}, {alpha0}, {alpha_max}")
+        if eta <= 0:
+            raise ValueError(f"eta must be positive, got {eta}")
+        self.w_task, self.w_style = w_task, w_style
+        self.losses = losses or RelativeLosses()
+        self.alpha0, self.alpha_min, self.alpha_max, self.eta = alpha0, alpha_min, alpha_max, eta
+        self.alpha = alpha0
+
+    def target(self) -> float:
+        """a* from the current relative losses."""
+        l_g, l_s = self.losses.loss("G"), self.losses.loss("S")
+        s = self.alpha0 * l_s
+        return s / (s + (1.0 - self.alpha0) * l_g)
+
+    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
+        # r_task is never None here: make_weighting refuses this rule without a task
+        a = self.alpha
+        return (1.0 - a) * self.w_task * r_task + a * self.w_style * r_style
+
+    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
+        if mean_r_task is None:
+            raise ValueError("adaptive weighting needs the task reward every iteration")
+        self.losses.update(mean_r_task, mean_r_style)
+        step = min(max(self.target() - self.alpha, -self.eta), self.eta)
+        self.alpha = min(max(self.alpha + step, self.alpha_min), self.alpha_max)
+
+    def state_dict(self) -> dict:
+        return {"alpha": self.alpha, "losses": self.losses.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        if "losses" not in state:
+            raise ValueError("checkpoint holds the superseded adaptive rule's state (alpha, "
+                             "L_G, L_S); it cannot resume under the relative-loss rule")
+        self.alpha = float(state["alpha"])
+        self.losses.load_state_dict(state["losses"])
+
+    def metrics(self) -> dict[str, float]:
+        t = self.target() if self.losses.recent else math.nan
+        return {"alpha": self.alpha, "alpha_target": t, **self.losses.metrics()}
 
 
-def RatioWeighting(w_task: float, w_style: float, alpha_min: float = 0.1,  # noqa: N802
-                   alpha_max: float = 0.9, ema: float = 0.9, alpha0: float = 0.5,
-                   eps: float = 1e-8) -> AlphaWeighting:
-    """`AlphaWeighting` with the `RatioStep` rule (the same ema smooths losses and alpha)."""
-    return AlphaWeighting(w_task, w_style, RatioStep(ema, eps), alpha_min, alpha_max, ema,
-                          alpha0)
+class NormalizedAdvantageWeighting:
+    """Two reward channels (task, style), each with its own value head and GAE in PPO; the
+    advantages are standardised per channel and mixed w_G A_G + w_S A_S, so neither reward's
+    scale decides its influence (CompositeMotion, Xu et al. 2023)."""
+
+    def __init__(self, w_task: float, w_style: float, losses: RelativeLosses | None = None):
+        if w_task <= 0 or w_style <= 0:
+            raise ValueError(f"normadv needs positive w_task and w_style, got {w_task}, "
+                             f"{w_style}")
+        self.w_task, self.w_style = w_task, w_style
+        self.channel_weights = (w_task, w_style)
+        self.losses = losses or RelativeLosses()
+
+    @property
+    def alpha(self) -> float:
+        return self.w_style / (self.w_task + self.w_style)
+
+    def combine(self, r_task: Tensor | None, r_style: Tensor) -> Tensor:
+        return torch.stack((r_task, r_style), dim=-1)
+
+    def update(self, mean_r_task: float | None, mean_r_style: float) -> None:
+        self.losses.update(mean_r_task, mean_r_style)
+
+    def state_dict(self) -> dict:
+        return {"losses": self.losses.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.losses.load_state_dict(state["losses"])
+
+    def metrics(self) -> dict[str, float]:
+        return {"alpha": self.alpha, **self.losses.metrics()}
 
 
 @dataclass
 class WeightingConfig:
-    rule: Literal["fixed", "adaptive", "ratio"] = "fixed"
+    rule: Literal["fixed", "adaptive", "normadv"] = "fixed"
     """fixed: r = w_task r_G + w_style r_S (plain AMP).
-    adaptive: r = (1-a) w_task r_G + a w_style r_S, a stepped toward the worse objective.
-    ratio: same mix, a tracks L_S / (L_S + L_G). Both need a task reward in [0, 1]."""
+    adaptive: r = (1-a) w_task r_G + a w_style r_S, a moved toward the objective whose reward
+    falls behind its own running baseline (Adaptive AMP).
+    normadv: separate value heads for r_G and r_S, advantages standardised per channel, then
+    w_task A_G + w_style A_S. adaptive and normadv need a task reward."""
     w_task: float = 0.5
     """Task reward weight w_G (0 when the task has no reward)."""
     w_style: float = 0.5
@@ -195,25 +242,26 @@ class WeightingConfig:
     alpha_max: float = 0.9
     """Upper bound on alpha, so the task reward never switches off."""
     ema: float = 0.9
-    """EMA factor smoothing L_G, L_S across iterations (and alpha in the ratio rule)."""
+    """EMA factor of each objective's recent mean reward (about 10 iterations)."""
+    baseline_ema: float = 0.99
+    """EMA factor of each objective's running baseline (about 100 iterations); relative loss
+    L = baseline / recent."""
     alpha0: float = 0.5
-    """Initial alpha of the adaptive and ratio rules."""
+    """Initial alpha of the adaptive rule, and its equilibrium when L_G = L_S."""
 
 
 def make_weighting(cfg: WeightingConfig, has_task: bool) -> Weighting:
+    losses = RelativeLosses(cfg.ema, cfg.baseline_ema)
     if cfg.rule == "fixed":
-        return FixedWeighting(cfg.w_task if has_task else 0.0, cfg.w_style)
+        return FixedWeighting(cfg.w_task if has_task else 0.0, cfg.w_style, losses)
     if not has_task:
         raise ValueError(
             f"{cfg.rule} weighting needs a task reward: it balances task against style, but "
             "this task has none; use --task heading or weighting.rule fixed"
         )
     if cfg.rule == "adaptive":
-        return AdaptiveWeighting(
-            cfg.w_task, cfg.w_style, cfg.eta, cfg.alpha_min, cfg.alpha_max, cfg.ema, cfg.alpha0
-        )
-    if cfg.rule == "ratio":
-        return RatioWeighting(
-            cfg.w_task, cfg.w_style, cfg.alpha_min, cfg.alpha_max, cfg.ema, cfg.alpha0
-        )
-    raise ValueError(f"unknown weighting rule {cfg.rule!r}; expected fixed, adaptive or ratio")
+        return AdaptiveWeighting(cfg.w_task, cfg.w_style, losses, cfg.alpha0, cfg.alpha_min,
+                                 cfg.alpha_max, cfg.eta)
+    if cfg.rule == "normadv":
+        return NormalizedAdvantageWeighting(cfg.w_task, cfg.w_style, losses)
+    raise ValueError(f"unknown weighting rule {cfg.rule!r}; expected fixed, adaptive or normadv")

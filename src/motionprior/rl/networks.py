@@ -21,7 +21,8 @@ def _orthogonal_init(net: nn.Sequential, last_gain: float) -> None:
 
 
 class ActorCritic(nn.Module):
-    """Separate actor and critic MLPs sharing one observation normaliser.
+    """Separate actor and critic MLPs sharing one observation normaliser. The critic has one
+    output (value head) per reward channel: values are ``(batch, num_values)``.
 
     The policy is a diagonal Gaussian whose log-std does not depend on the observation. With
     ``learn_std=False`` the log-std is a buffer: it is saved and moved with the module but the
@@ -40,13 +41,14 @@ class ActorCritic(nn.Module):
         init_std: float = 0.2,
         learn_std: bool = True,
         obs_clip: float = 5.0,
+        num_values: int = 1,
     ):
         super().__init__()
         self.num_obs = num_obs
         self.num_actions = num_actions
         self.obs_norm = RunningNorm(num_obs, clip=obs_clip)
         self.actor = mlp(num_obs, actor_hidden, num_actions, activation)
-        self.critic = mlp(num_obs, critic_hidden, 1, activation)
+        self.critic = mlp(num_obs, critic_hidden, num_values, activation)
         # A small last actor layer makes the initial mean ~0 for every observation, so early
         # behaviour is set by init_std rather than by random weights.
         _orthogonal_init(self.actor, last_gain=0.01)
@@ -73,8 +75,8 @@ class ActorCritic(nn.Module):
         return Normal(mean, self.std.expand_as(mean), validate_args=False)
 
     def value(self, obs: torch.Tensor) -> torch.Tensor:
-        """Critic estimate, shape ``(batch,)``."""
-        return self.critic(self.obs_norm(obs)).squeeze(-1)
+        """Critic estimates, shape ``(batch, num_values)``."""
+        return self.critic(self.obs_norm(obs))
 
     def act(
         self, obs: torch.Tensor, generator: torch.Generator | None = None
@@ -85,7 +87,7 @@ class ActorCritic(nn.Module):
         """
         obs_n = self.obs_norm(obs)
         mean = self.actor(obs_n)
-        value = self.critic(obs_n).squeeze(-1)
+        value = self.critic(obs_n)
         log_std = self.log_std
         noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
         action = mean + noise * log_std.exp()
@@ -112,5 +114,5 @@ class ActorCritic(nn.Module):
         obs_n = self.obs_norm(obs)
         mean = self.actor(obs_n)
         dist = Normal(mean, self.std.expand_as(mean), validate_args=False)
-        value = self.critic(obs_n).squeeze(-1)
+        value = self.critic(obs_n)
         return dist.log_prob(actions).sum(-1), dist.entropy().sum(-1), value, mean

@@ -94,13 +94,14 @@ def clipped_surrogate(
 def value_loss(
     values: torch.Tensor, old_values: torch.Tensor, returns: torch.Tensor, clip: float | None
 ) -> torch.Tensor:
-    """Squared error to the returns; with ``clip`` the pessimistic max of the unclipped and the
-    clipped (old_value +- clip) error, which keeps the critic near its rollout values."""
+    """Per value head (last dim), the squared error to the returns; with ``clip`` the
+    pessimistic max of the unclipped and the clipped (old_value +- clip) error, which keeps the
+    critic near its rollout values. (B, C) inputs -> (C,) losses."""
     error = (values - returns).square()
-    if clip is None:
-        return error.mean()
-    clipped = old_values + (values - old_values).clamp(-clip, clip)
-    return torch.max(error, (clipped - returns).square()).mean()
+    if clip is not None:
+        clipped = old_values + (values - old_values).clamp(-clip, clip)
+        error = torch.max(error, (clipped - returns).square())
+    return error.mean(0)
 
 
 def bound_loss(mean: torch.Tensor, bound: float) -> torch.Tensor:
@@ -121,16 +122,35 @@ def gaussian_kl(
     return kl.sum(-1)
 
 
-def build_policy(cfg: PPOConfig, num_obs: int, num_actions: int) -> ActorCritic:
+def build_policy(cfg: PPOConfig, num_obs: int, num_actions: int, num_values: int = 1
+                 ) -> ActorCritic:
     """The actor-critic a PPO learner with `cfg` trains (also how checkpoints rebuild it)."""
     return ActorCritic(num_obs, num_actions, actor_hidden=cfg.actor_hidden,
                        critic_hidden=cfg.critic_hidden, activation=cfg.activation,
-                       init_std=cfg.init_std, learn_std=cfg.learn_std, obs_clip=cfg.obs_clip)
+                       init_std=cfg.init_std, learn_std=cfg.learn_std, obs_clip=cfg.obs_clip,
+                       num_values=num_values)
+
+
+def standardized_mix(advantages: torch.Tensor, weights: torch.Tensor, standardize: bool
+                     ) -> torch.Tensor:
+    """(B, C) per-channel advantages -> (B,): each channel standardised over the batch (if
+    `standardize`), then weighted and summed. One channel of weight 1 is plain PPO."""
+    if standardize:
+        advantages = (advantages - advantages.mean(0)) / (advantages.std(0) + 1e-8)
+    return (advantages * weights).sum(-1)
+
+
+def explained_variance(values: torch.Tensor, returns: torch.Tensor) -> torch.Tensor:
+    """Per channel 1 - Var(R - V) / Var(R): 1 for a perfect critic, 0 for a constant one."""
+    return 1.0 - (returns - values).var(0) / returns.var(0).clamp_min(1e-8)
 
 
 class PPO:
     """PPO learner owning the actor-critic, its Adam optimiser and the rollout storage.
 
+    ``channel_weights``: one weight per reward channel. Each channel has its own value head
+    and GAE; the update standardises each channel's advantages and mixes them with these
+    weights (one channel: plain PPO).
     ``generator`` (a ``torch.Generator`` on ``device``) drives the action noise and the
     minibatch order; None uses torch's global RNG.
     """
@@ -144,16 +164,22 @@ class PPO:
         num_steps: int,
         device: torch.device | str = "cpu",
         generator: torch.Generator | None = None,
+        channel_weights: tuple[float, ...] = (1.0,),
     ):
+        if not channel_weights:
+            raise ValueError("need at least one reward channel")
         self.cfg = cfg
         self.device = torch.device(device)
         self.generator = generator
-        self.policy = build_policy(cfg, num_obs, num_actions).to(self.device)
+        c = len(channel_weights)
+        self.channel_weights = torch.tensor(channel_weights, dtype=torch.float32,
+                                            device=self.device)
+        self.policy = build_policy(cfg, num_obs, num_actions, c).to(self.device)
         self.learning_rate = cfg.learning_rate
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=cfg.learning_rate)
         self._actor_params = self.policy.actor_parameters()
         self._critic_params = list(self.policy.critic.parameters())
-        self.storage = RolloutStorage(num_steps, num_envs, num_obs, num_actions, self.device)
+        self.storage = RolloutStorage(num_steps, num_envs, num_obs, num_actions, self.device, c)
         self._pending: tuple[torch.Tensor, ...] | None = None
 
     def _tensor(self, x: Any, dtype: torch.dtype = torch.float32) -> torch.Tensor:
@@ -179,8 +205,8 @@ class PPO:
         truncated: torch.Tensor,
         final_obs: torch.Tensor | None,
     ) -> None:
-        """Store the transition started by ``act``. ``rewards`` None: the rollout's rewards
-        come later, all at once, through ``storage.set_rewards``.
+        """Store the transition started by ``act``. ``rewards`` (N,) or (N, channels); None:
+        the rollout's rewards come later, all at once, through ``storage.set_rewards``.
 
         ``final_obs`` (N, num_obs) is the observation reached before an auto-reset; it is only
         used where ``truncated & ~terminated`` (time-outs), adding ``gamma * V(final_obs)`` as
@@ -190,7 +216,7 @@ class PPO:
         if self._pending is None:
             raise RuntimeError("process_env_step() called without act()")
         obs, actions, log_probs, values, mus = self._pending
-        rewards = None if rewards is None else self._tensor(rewards).reshape(-1)
+        rewards = None if rewards is None else self._tensor(rewards)
         terminated = self._tensor(terminated, torch.bool).reshape(-1)
         truncated = self._tensor(truncated, torch.bool).reshape(-1)
         if final_obs is None:
@@ -199,7 +225,7 @@ class PPO:
             final_values = self.policy.value(self._tensor(final_obs))
             # where(), not a product: garbage rows of final_obs could give non-finite values.
             time_out = truncated & ~terminated
-            bootstrap = torch.where(time_out, self.cfg.gamma * final_values, 0.0)
+            bootstrap = torch.where(time_out[:, None], self.cfg.gamma * final_values, 0.0)
         dones = (terminated | truncated).float()
         self.storage.add(obs, actions, log_probs, values, mus, rewards, bootstrap, dones)
         self._pending = None
@@ -228,23 +254,24 @@ class PPO:
         obs = s.obs.flatten(0, 1)
         actions = s.actions.flatten(0, 1)
         old_log_probs = s.log_probs.flatten()
-        old_values = s.values.flatten()
+        old_values = s.values.flatten(0, 1)
         old_mus = s.mus.flatten(0, 1)
-        returns = s.returns.flatten()
-        advantages = s.advantages.flatten()
-        if cfg.normalize_advantages:
-            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        returns = s.returns.flatten(0, 1)
+        advantages = standardized_mix(s.advantages.flatten(0, 1), self.channel_weights,
+                                      cfg.normalize_advantages)
         old_std = self.policy.std.detach().clone()
 
         # Accumulated on-device; one transfer at the end instead of one per minibatch.
-        totals = torch.zeros(6, device=self.device)
+        c = s.num_channels
+        totals = torch.zeros(6 + c, device=self.device)
         num_updates = 0
         for idx in s.minibatches(cfg.num_minibatches, cfg.num_epochs, self.generator):
             log_prob, entropy, value, mu = self.policy.evaluate_with_mean(obs[idx], actions[idx])
             surrogate, clip_fraction = clipped_surrogate(
                 log_prob, old_log_probs[idx], advantages[idx], cfg.clip
             )
-            v_loss = value_loss(value, old_values[idx], returns[idx], cfg.value_clip)
+            v_losses = value_loss(value, old_values[idx], returns[idx], cfg.value_clip)
+            v_loss = v_losses.mean()
             b_loss = bound_loss(mu, cfg.action_bound)
             entropy = entropy.mean()
             loss = (
@@ -272,10 +299,12 @@ class PPO:
                     b_loss.detach(),
                     kl,
                     clip_fraction,
+                    *v_losses.detach(),
                 )
             )
             num_updates += 1
 
+        ev = explained_variance(old_values, returns).tolist()
         self.policy.obs_norm.update(s.obs)
         s.clear()
         names = (
@@ -286,7 +315,13 @@ class PPO:
             "approx_kl",
             "clip_fraction",
         )
-        stats = dict(zip(names, (totals / num_updates).tolist(), strict=True))
+        means = (totals / num_updates).tolist()
+        stats = dict(zip(names, means[:6], strict=True))
+        for i in range(c):  # per value head: its loss and how much of its returns it explains
+            suffix = f"/{i}" if c > 1 else ""
+            if c > 1:
+                stats[f"value_loss{suffix}"] = means[6 + i]
+            stats[f"explained_var{suffix}"] = ev[i]
         stats["lr"] = self.learning_rate
         stats["std"] = self.policy.std.mean().item()
         return stats

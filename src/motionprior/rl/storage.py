@@ -10,6 +10,10 @@ import torch
 class RolloutStorage:
     """Preallocated ``(num_steps, num_envs, ...)`` tensors for one rollout.
 
+    Reward channels: ``rewards``, ``values``, ``bootstrap``, ``returns`` and ``advantages`` are
+    ``(num_steps, num_envs, num_channels)``, one GAE per channel (a critic head per channel);
+    one channel is the usual single reward. Inputs of shape ``(num_envs,)`` fill one channel.
+
     ``rewards`` is written per step by ``add``, or, when ``add`` got None (a reward that is only
     known after the rollout, e.g. a style reward computed in one batch), once for the whole
     rollout by ``set_rewards`` before ``compute_returns``. The time-out bootstrap
@@ -25,9 +29,13 @@ class RolloutStorage:
         num_obs: int,
         num_actions: int,
         device: torch.device | str = "cpu",
+        num_channels: int = 1,
     ):
+        if num_channels < 1:
+            raise ValueError(f"num_channels must be >= 1, got {num_channels}")
         self.num_steps = num_steps
         self.num_envs = num_envs
+        self.num_channels = num_channels
         self.device = torch.device(device)
 
         def zeros(*shape: int) -> torch.Tensor:
@@ -37,12 +45,13 @@ class RolloutStorage:
         self.actions = zeros(num_actions)
         self.mus = zeros(num_actions)
         self.log_probs = zeros()
-        self.values = zeros()
-        self.rewards = zeros()
-        self.bootstrap = zeros()
+        c = num_channels
+        self.values = zeros(c)
+        self.rewards = zeros(c)
+        self.bootstrap = zeros(c)
         self.dones = zeros()
-        self.returns = zeros()
-        self.advantages = zeros()
+        self.returns = zeros(c)
+        self.advantages = zeros(c)
         self.step = 0
         self._missing_rewards = 0  # steps added without a reward, awaiting set_rewards
 
@@ -69,21 +78,25 @@ class RolloutStorage:
         self.obs[t].copy_(obs)
         self.actions[t].copy_(actions)
         self.log_probs[t].copy_(log_probs)
-        self.values[t].copy_(values)
+        self.values[t].copy_(values.reshape(self.values[t].shape))
         self.mus[t].copy_(mus)
         if rewards is None:
             self._missing_rewards += 1
         else:
-            self.rewards[t].copy_(rewards)
-        self.bootstrap[t].copy_(bootstrap)
+            self.rewards[t].copy_(rewards.reshape(self.rewards[t].shape))
+        self.bootstrap[t].copy_(bootstrap.reshape(self.bootstrap[t].shape))
         self.dones[t].copy_(dones)
         self.step += 1
 
     def set_rewards(self, rewards: torch.Tensor) -> None:
-        """The whole rollout's (num_steps, num_envs) rewards, written once."""
+        """The whole rollout's rewards, written once: (num_steps, num_envs) for one channel,
+        (num_steps, num_envs, num_channels) for several."""
         if not self.full:
             raise RuntimeError(f"rollout has {self.step}/{self.num_steps} steps")
-        self.rewards.copy_(rewards)
+        if rewards.numel() != self.rewards.numel():
+            raise ValueError(f"rewards of shape {tuple(rewards.shape)} for storage of "
+                             f"{tuple(self.rewards.shape)}")
+        self.rewards.copy_(rewards.reshape(self.rewards.shape))
         self._missing_rewards = 0
 
     def clear(self) -> None:
@@ -92,7 +105,7 @@ class RolloutStorage:
 
     @torch.no_grad()
     def compute_returns(self, last_values: torch.Tensor, gamma: float, lam: float) -> None:
-        """Fill ``advantages`` and ``returns`` with GAE(lambda).
+        """Fill ``advantages`` and ``returns`` with GAE(lambda), per reward channel.
 
         delta_t = r_t + b_t + gamma * V_{t+1} * (1 - done_t) - V_t
         A_t     = delta_t + gamma * lam * (1 - done_t) * A_{t+1}
@@ -103,12 +116,13 @@ class RolloutStorage:
             raise RuntimeError(f"rollout has {self.step}/{self.num_steps} steps")
         if self._missing_rewards:
             raise RuntimeError(f"{self._missing_rewards} steps lack rewards: call set_rewards")
-        not_done = 1.0 - self.dones
-        next_values = torch.cat((self.values[1:], last_values.reshape(1, -1)), dim=0)
+        not_done = (1.0 - self.dones)[..., None]
+        last = last_values.reshape(1, self.num_envs, self.num_channels)
+        next_values = torch.cat((self.values[1:], last), dim=0)
         # Everything except the recursion is vectorised over time as well as envs.
         deltas = self.rewards + self.bootstrap + gamma * next_values * not_done - self.values
         decay = gamma * lam * not_done
-        adv = torch.zeros_like(last_values.reshape(-1))
+        adv = torch.zeros_like(last[0])
         for t in reversed(range(self.num_steps)):
             adv = deltas[t] + decay[t] * adv
             self.advantages[t] = adv

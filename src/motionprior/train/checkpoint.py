@@ -15,6 +15,7 @@ from motionprior.errors import InputFileError
 from motionprior.rl.networks import ActorCritic
 from motionprior.rl.ppo import build_policy
 from motionprior.train.config import ConfigError, TrainConfig, config_from_yaml
+from motionprior.train.trainer import weighting_for
 
 FORMATS = ("motionprior-checkpoint", "motionprior-policy")
 
@@ -103,7 +104,7 @@ def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int, num_acti
     """The trained actor-critic (with its observation normaliser) of a checkpoint, built by
     PPO's own constructor. The weights are checked against it first (names, shapes, dtypes,
     finite values), so a mismatch names the tensor instead of surfacing as a torch error."""
-    policy = build_policy(cfg.ppo, num_obs, num_actions)
+    policy = build_policy(cfg.ppo, num_obs, num_actions, len(weighting_for(cfg).channel_weights))
     weights = state["trainer"]["ppo"]["policy"]
     _check_weights(path, weights, policy.state_dict())
     try:

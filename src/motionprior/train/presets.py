@@ -11,7 +11,7 @@ from motionprior.env.tasks import TaskConfig
 from motionprior.train.config import TrainConfig
 
 Preset = Literal["walk", "walk-ship", "walk-heading", "walk-tracking", "walk-hierarchical",
-                 "walk-heading-adaptive", "walk-heading-hierarchical",
+                 "walk-heading-adaptive", "walk-heading-normadv", "walk-heading-hierarchical",
                  "walk-heading-adaptive-hierarchical"]
 PRESETS: tuple[str, ...] = get_args(Preset)
 
@@ -32,7 +32,8 @@ def preset_config(name: str) -> TrainConfig:
         variant="hierarchical" if "hierarchical" in name else "amp",
         env=EnvConfig(task=TaskConfig(name="heading" if heading else "none")),
         weighting=WeightingConfig(
-            rule="adaptive" if "adaptive" in name else "fixed",
+            rule="adaptive" if "adaptive" in name else "normadv" if "normadv" in name
+            else "fixed",
             w_task=0.5 if heading else 0.0, w_style=0.5 if heading else 1.0),
     )
     if "adaptive" in name:  # (1-a) w_G r_G + a w_S r_S at a=0.5 matches the fixed 0.5/0.5

@@ -15,8 +15,9 @@ import torch
 
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
-from motionprior.amp.weighting import make_weighting
+from motionprior.amp.weighting import Weighting, make_weighting
 from motionprior.env.imitation import ImitationEnv, data_windows
+from motionprior.env.tasks import make_task
 from motionprior.motion.library import MotionLibrary
 from motionprior.rl.ppo import PPO
 from motionprior.train.config import TrainConfig
@@ -26,6 +27,13 @@ def style_inputs(cfg: TrainConfig) -> list[StyleInput]:
     if cfg.variant == "hierarchical":
         return hierarchical(cfg.global_window, cfg.beta)
     return plain_amp()
+
+
+def weighting_for(cfg: TrainConfig) -> Weighting:
+    """The config's weighting rule, told whether its task has a reward; its
+    `channel_weights` fix PPO's value heads (for training and for loading checkpoints)."""
+    has_task = make_task(cfg.env.task, 1, torch.device("cpu")).has_reward
+    return make_weighting(cfg.weighting, has_task)
 
 
 class Trainer:
@@ -40,13 +48,13 @@ class Trainer:
         env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
         self.env = ImitationEnv(env_cfg, library, seed=cfg.seed, device=self.device)
         self.generator = torch.Generator().manual_seed(cfg.seed + 1)
+        self.weighting = weighting_for(cfg)
         self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
-                       cfg.num_steps, self.device, torch.Generator().manual_seed(cfg.seed + 2))
+                       cfg.num_steps, self.device, torch.Generator().manual_seed(cfg.seed + 2),
+                       self.weighting.channel_weights)
         self.prior = AdversarialPrior([
             StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
             for s in self.inputs]) if self.inputs else None
-        has_task = self.env.task.has_reward
-        self.weighting = make_weighting(cfg.weighting, has_task)
         n, t = env_cfg.num_envs, cfg.num_steps
         self._windows = torch.zeros(t, n, history, self.env.history.shape[-1])
         self._valid = torch.zeros(t, n, dtype=torch.bool)
