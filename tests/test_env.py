@@ -15,9 +15,7 @@ from motionprior.env import features as F
 from motionprior.env.imitation import (
     EnvConfig,
     ImitationEnv,
-    reference_state,
 )
-from motionprior.env.rewards import tracking_reward
 from motionprior.env.tasks import HeadingTask, TaskConfig, heading_reward
 from motionprior.motion import quat as Q
 from motionprior.motion.io import load_motion
@@ -58,7 +56,7 @@ def put(env: ImitationEnv, ids: list[int], qpos: np.ndarray) -> None:
 
 def test_reset_and_step_shapes_and_dtypes(library):
     env = make_env(library, n=5, history=3, tracking=True, task=HEADING)
-    assert env.num_obs == 81 + 3 + 2 and env.num_actions == 28
+    assert env.num_obs == 81 + 3 + 2 + 2 * 49 and env.num_actions == 28  # + phase, 2 frames
     obs = env.reset()
     assert obs.shape == (5, env.num_obs) and obs.dtype == torch.float32
     obs, rew, term, trunc, info = env.step(torch.zeros(5, 28))
@@ -199,24 +197,6 @@ def test_env_observation_carries_the_task_observation(library):
     state = env.sim_state()
     assert torch.equal(obs[:, :81], F.amp_features(state))
     assert torch.equal(obs[:, 81:], env.task.observation(state.root_quat))
-
-
-def test_tracking_reward_is_one_on_the_reference(library):
-    env = make_env(library, n=32)
-    times = np.linspace(0.0, 2.0 * library.durations[0], 32)
-    s = reference_state(library, np.zeros(32, dtype=np.int64), times)
-    env.backend.set_state(np.arange(32), motion_qpos(s["root_pos"], s["root_quat"],
-                                                     s["joint_pos"]),
-                          motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
-                                      s["joint_vel"]))
-    sim, ref = env.sim_state(), F.KinState.from_motion_state(s)
-    assert torch.allclose(tracking_reward(sim, ref), torch.ones(32), atol=1e-5)
-    for field, delta in (("joint_pos", 0.1), ("joint_vel", 1.0), ("root_pos", 0.05),
-                         ("key_pos", 0.05)):
-        off = copy.copy(sim)
-        setattr(off, field, getattr(sim, field) + delta)
-        r = tracking_reward(off, ref)
-        assert torch.all(r < 0.999) and torch.all(r > 0), field
 
 
 def test_random_policy_10k_steps_stays_finite(library):

@@ -11,8 +11,9 @@ import torch
 from motionprior.characters import humanoid28
 from motionprior.env import features as F
 from motionprior.env import rotations as R
-from motionprior.env.rewards import tracking_reward
+from motionprior.env.rewards import centre_of_mass, tracking_reward
 from motionprior.env.tasks import TaskConfig, make_task
+from motionprior.env.tracking import ReferenceTracker, frame_dim, phase_features, relative_frame
 from motionprior.motion import quat as Q
 from motionprior.motion.library import MotionLibrary
 from motionprior.sim.backend import Backend, CpuBackend
@@ -50,8 +51,15 @@ class EnvConfig:
     history: int = 2
     """States kept for discriminator windows (2 = one transition s_t, s_t+1)."""
     tracking: bool = False
-    """Compute the DeepMimic tracking reward against the time-synchronised reference and add
-    the reference phase to the observation (the Tracking baseline)."""
+    """The Tracking baseline: DeepMimic's imitation reward against the time-synchronised
+    reference (re-anchored to the character every cycle); the phase and the next reference
+    frames join the observation."""
+    track_frames: int = 2
+    """Tracking: future reference frames (t+dt, t+2dt, ...) in the observation, each in the
+    character's heading frame."""
+    track_termination_m: float = 1.0
+    """Tracking: end an episode when a hand or foot is this far (m) from the reference's
+    (0: never)."""
     start_at_zero: bool = False
     """Reference resets start at the clip's beginning instead of a random time (evaluation)."""
     max_qvel: float = 1000.0
@@ -92,7 +100,10 @@ class ImitationEnv:
         self.layout = F.LAYOUT
         self.history = torch.zeros(n, cfg.history, self.layout.dim, device=self.device)
         self.num_obs = (F.feature_dim(F.amp_features, self.layout) + self.task.obs_dim
-                        + (2 if cfg.tracking else 0))
+                        + (2 + cfg.track_frames * frame_dim(self.layout) if cfg.tracking else 0))
+        self.tracker = ReferenceTracker(library, n, self.device)
+        self._masses = torch.as_tensor(self.model.body_mass[1:], dtype=torch.float32,
+                                       device=self.device)
         self.num_actions = humanoid28.NUM_DOF
         self.bad_state_count = 0
         self._default_qpos = self.model.qpos0.copy()
@@ -111,12 +122,21 @@ class ImitationEnv:
     def reference_time(self) -> np.ndarray:
         return self.ref_time0 + self.steps.numpy() * self.dt
 
+    def _raw_reference(self, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
+        """Every world's reference state and (N, 15, 3) body positions at `times`, before
+        anchoring."""
+        s = reference_state(self.library, self.ref_clip, times)
+        body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
+        return F.KinState.from_motion_state(s, self.device), body
+
     def _observation(self, state: F.KinState) -> torch.Tensor:
         parts = [F.amp_features(state), self.task.observation(state.root_quat)]
         if self.cfg.tracking:
-            dur = self.library.durations[self.ref_clip]
-            phase = torch.as_tensor(2 * np.pi * self.reference_time() / dur, dtype=torch.float32)
-            parts.append(torch.stack([torch.sin(phase), torch.cos(phase)], -1).to(self.device))
+            now = self.reference_time()
+            parts.append(phase_features(self.library, self.ref_clip, now, self.device))
+            for i in range(1, self.cfg.track_frames + 1):
+                ref, _ = self.tracker.anchored(*self._raw_reference(now + i * self.dt))
+                parts.append(relative_frame(state, ref))
         return torch.cat(parts, dim=-1)
 
     # ----- resets ------------------------------------------------------------------------
@@ -134,6 +154,7 @@ class ImitationEnv:
         if self.cfg.start_at_zero:
             times = np.zeros_like(times)
         self.ref_clip[ids], self.ref_time0[ids] = clips, times
+        self.tracker.reset(ids, clips, times)
         rsi = torch.rand(len(ids), generator=g).numpy() < self.cfg.rsi_prob
         s = lib.state(clips, times)
         qpos = np.tile(self._default_qpos, (len(ids), 1))
@@ -168,6 +189,7 @@ class ImitationEnv:
                 "steps": self.steps.clone(), "ref_clip": torch.from_numpy(self.ref_clip.copy()),
                 "ref_time0": torch.from_numpy(self.ref_time0.copy()),
                 "history": self.history.clone(), "task": task,
+                "tracker": self.tracker.state_dict(),
                 "generator": self.generator.get_state(), "bad_states": self.bad_state_count}
 
     def load_state_dict(self, state: dict) -> None:
@@ -176,6 +198,8 @@ class ImitationEnv:
         self.ref_clip = state["ref_clip"].numpy().copy()
         self.ref_time0 = state["ref_time0"].numpy().copy()
         self.history = state["history"].clone().to(self.device)
+        if "tracker" in state:  # checkpoints before re-anchoring had none (identity anchors)
+            self.tracker.load_state_dict(state["tracker"])
         for k, v in state["task"].items():
             setattr(self.task, k, v.clone().to(self.device))
         self.generator.set_state(state["generator"])
@@ -212,15 +236,23 @@ class ImitationEnv:
         reward = self.task.reward(state.root_lin_vel)
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
-        if self.cfg.tracking:
-            ref = reference_state(self.library, self.ref_clip, self.reference_time())
-            info["tracking_reward"] = tracking_reward(
-                state, F.KinState.from_motion_state(ref, self.device))
         height = state.root_pos[:, 2]
         fell = height < self.cfg.termination_height
         if self.cfg.early_termination:
             contact = torch.as_tensor(raw.ground_contact.max(1) > 0, device=self.device)
             fell = fell | contact
+        if self.cfg.tracking:
+            now = self.reference_time()
+            raw_ref, raw_bodies = self._raw_reference(now)
+            ref, ref_bodies = self.tracker.anchored(raw_ref, raw_bodies)
+            bodies = torch.from_numpy(raw.xpos.astype(np.float32)).to(self.device)
+            info["tracking_reward"] = tracking_reward(
+                state, ref, centre_of_mass(bodies, self._masses),
+                centre_of_mass(ref_bodies, self._masses))
+            if self.cfg.track_termination_m > 0:
+                gap = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1)
+                fell = fell | (gap > self.cfg.track_termination_m)
+            self.tracker.reanchor(state, raw_ref, self.ref_clip, now)
         terminated = fell | bad
         truncated = (self.steps >= self.max_steps).to(self.device) & ~terminated
         if self.cfg.tracking:

@@ -39,5 +39,7 @@ def preset_config(name: str) -> TrainConfig:
     if "adaptive" in name:  # (1-a) w_G r_G + a w_S r_S at a=0.5 matches the fixed 0.5/0.5
         cfg = replace(cfg, weighting=replace(cfg.weighting, w_task=1.0, w_style=1.0))
     if name == "walk-tracking":
-        cfg = replace(cfg, weighting=WeightingConfig(rule="fixed", w_task=0.0, w_style=1.0))
+        # DeepMimic: every episode starts on the reference (reference state initialisation)
+        cfg = replace(cfg, weighting=WeightingConfig(rule="fixed", w_task=0.0, w_style=1.0),
+                      env=replace(cfg.env, rsi_prob=1.0))
     return cfg

@@ -1,0 +1,116 @@
+"""The Tracking baseline's reference (DeepMimic, Peng et al. 2018): the clip at each world's
+reference time, re-anchored to the character at every cycle, and what the policy observes of
+it (the phase and the next reference frames in the character's heading frame).
+
+Re-anchoring: a looping clip's root moves on by its cycle offset every cycle, so a reference
+left in the world frame drifts away from a character that lags or turns slightly, and the
+root-dependent terms (centre of mass, end effectors) lose their signal after a few cycles. At
+every cycle boundary the reference is rotated about the vertical and shifted on the ground so
+that its root's heading and ground position are the character's (DeepMimic's kinematic
+character does the same at each new cycle).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from motionprior.env import features as F
+from motionprior.env import rotations as R
+from motionprior.motion.library import MotionLibrary
+
+
+def anchor(state: F.KinState, bodies: torch.Tensor, yaw: torch.Tensor, shift: torch.Tensor
+           ) -> tuple[F.KinState, torch.Tensor]:
+    """`state` and its (N, B, 3) body positions rotated by `yaw` (N,) about the vertical
+    through the origin, then moved by `shift` (N, 2) on the ground."""
+    q = R.yaw_quat(yaw)
+    off = torch.cat([shift, torch.zeros_like(shift[:, :1])], dim=-1)
+
+    def pos(p: torch.Tensor) -> torch.Tensor:  # (N, K, 3)
+        return R.quat_rotate(q[:, None].expand(-1, p.shape[1], -1), p) + off[:, None]
+
+    moved = F.KinState(pos(state.root_pos[:, None])[:, 0], R.quat_mul(q, state.root_quat),
+                       R.quat_rotate(q, state.root_lin_vel), R.quat_rotate(q, state.root_ang_vel),
+                       state.joint_pos, state.joint_vel, pos(state.key_pos))
+    return moved, pos(bodies)
+
+
+def relative_frame(sim: F.KinState, ref: F.KinState) -> torch.Tensor:
+    """A reference frame as the character sees it, in the character's heading frame: root
+    offset (3), root rotation (tan-norm, 6), hinge angles (28), key bodies relative to the
+    character's root (3K)."""
+    hinv = R.yaw_quat(-R.heading(sim.root_quat))
+    n, k = sim.root_pos.shape[0], ref.key_pos.shape[1]
+    key = ref.key_pos - sim.root_pos[:, None]
+    return torch.cat([R.quat_rotate(hinv, ref.root_pos - sim.root_pos),
+                      R.tan_norm(R.quat_mul(hinv, ref.root_quat)), ref.joint_pos,
+                      R.quat_rotate(hinv[:, None].expand(-1, k, -1), key).reshape(n, -1)], -1)
+
+
+def frame_dim(layout: F.StateLayout = F.LAYOUT) -> int:
+    s = layout.unpack(torch.zeros(1, layout.dim))
+    s.root_quat[:, 0] = 1.0
+    return relative_frame(s, s).shape[-1]
+
+
+class ReferenceTracker:
+    """Per-world anchors (yaw, ground shift) and cycle counters of the tracked reference.
+
+    `reference(clips, times, state_fn)` gives the anchored reference state and body positions;
+    `reanchor` moves the anchors of worlds whose looping clip began a new cycle."""
+
+    def __init__(self, library: MotionLibrary, num_envs: int, device: torch.device):
+        self.library, self.device = library, device
+        self.yaw = torch.zeros(num_envs, device=device)
+        self.shift = torch.zeros(num_envs, 2, device=device)
+        self.cycle = np.zeros(num_envs, dtype=np.int64)
+
+    def _cycles(self, clips: np.ndarray, times: np.ndarray) -> np.ndarray:
+        dur = self.library.durations[clips]
+        return np.where(self.library.loops[clips], np.floor(times / dur), 0).astype(np.int64)
+
+    def reset(self, ids: np.ndarray, clips: np.ndarray, times: np.ndarray) -> None:
+        """Worlds `ids` start on their reference (RSI) or at its ground position and heading:
+        no anchor."""
+        t = torch.as_tensor(ids, device=self.device)
+        self.yaw[t], self.shift[t] = 0.0, 0.0
+        self.cycle[ids] = self._cycles(clips, times)
+
+    def anchored(self, raw: F.KinState, bodies: torch.Tensor, ids: np.ndarray | None = None
+                 ) -> tuple[F.KinState, torch.Tensor]:
+        """`raw` reference states (of all worlds, or of worlds `ids`) under their anchors."""
+        sel = slice(None) if ids is None else torch.as_tensor(ids, device=self.device)
+        return anchor(raw, bodies, self.yaw[sel], self.shift[sel])
+
+    def reanchor(self, sim: F.KinState, raw: F.KinState, clips: np.ndarray,
+                 times: np.ndarray) -> np.ndarray:
+        """Re-anchor worlds that entered a new cycle at `times` so that the reference root's
+        heading and ground position there equal the character's; returns their ids."""
+        now = self._cycles(clips, times)
+        ids = np.nonzero(now > self.cycle)[0]
+        self.cycle = np.maximum(self.cycle, now)
+        if len(ids):
+            t = torch.as_tensor(ids, device=self.device)
+            yaw = R.heading(sim.root_quat[t]) - R.heading(raw.root_quat[t])
+            q = R.yaw_quat(yaw)
+            turned = R.quat_rotate(q, raw.root_pos[t])
+            self.yaw[t] = yaw
+            self.shift[t] = sim.root_pos[t, :2] - turned[:, :2]
+        return ids
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        return {"yaw": self.yaw.clone(), "shift": self.shift.clone(),
+                "cycle": torch.from_numpy(self.cycle.copy())}
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        self.yaw = state["yaw"].clone().to(self.device)
+        self.shift = state["shift"].clone().to(self.device)
+        self.cycle = state["cycle"].numpy().copy()
+
+
+def phase_features(library: MotionLibrary, clips: np.ndarray, times: np.ndarray,
+                   device: torch.device) -> torch.Tensor:
+    """(sin, cos) of the clip phase 2 pi t / duration."""
+    phase = torch.as_tensor(2 * np.pi * times / library.durations[clips], dtype=torch.float32)
+    return torch.stack([torch.sin(phase), torch.cos(phase)], -1).to(device)

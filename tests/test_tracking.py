@@ -1,0 +1,140 @@
+"""The Tracking baseline: DeepMimic reward, re-anchoring per cycle, observation, termination."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from motionprior.env import features as F
+from motionprior.env import rotations as R
+from motionprior.env.imitation import EnvConfig, ImitationEnv, reference_state
+from motionprior.env.rewards import centre_of_mass, rotation_angle, tracking_reward
+from motionprior.env.tracking import ReferenceTracker, anchor, frame_dim, relative_frame
+from motionprior.motion.io import load_motion
+from motionprior.motion.library import MotionLibrary
+from motionprior.sim.kinematics import motion_qpos, motion_qvel, with_kinematics
+
+
+@pytest.fixture(scope="module")
+def library() -> MotionLibrary:
+    return MotionLibrary([with_kinematics(load_motion("walk"))])
+
+
+def _raw(library: MotionLibrary, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
+    s = reference_state(library, np.zeros(len(times), dtype=np.int64), times)
+    return F.KinState.from_motion_state(s), torch.as_tensor(s["body_pos"], dtype=torch.float32)
+
+
+def _env(library: MotionLibrary, n: int, **kw) -> ImitationEnv:
+    return ImitationEnv(EnvConfig(num_envs=n, nthread=1, tracking=True, rsi_prob=1.0, **kw),
+                        library)
+
+
+def test_reward_is_one_on_the_reference_and_each_term_responds(library):
+    env = _env(library, 32)
+    times = np.linspace(0.0, 2.0 * library.durations[0], 32)
+    s = reference_state(library, np.zeros(32, dtype=np.int64), times)
+    env.backend.set_state(np.arange(32), motion_qpos(s["root_pos"], s["root_quat"],
+                                                     s["joint_pos"]),
+                          motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
+                                      s["joint_vel"]))
+    sim, ref = env.sim_state(), F.KinState.from_motion_state(s)
+    m = env._masses
+    c_sim = centre_of_mass(torch.from_numpy(env.backend.state().xpos.astype(np.float32)), m)
+    c_ref = centre_of_mass(torch.as_tensor(s["body_pos"], dtype=torch.float32), m)
+    assert torch.allclose(c_sim, c_ref, atol=1e-5)
+    assert torch.allclose(tracking_reward(sim, ref, c_sim, c_ref), torch.ones(32), atol=1e-5)
+    # each term at its DeepMimic weight: a large error in one term removes exactly that weight
+    for field, delta, weight in (("joint_pos", 3.0, 0.65), ("joint_vel", 30.0, 0.1),
+                                 ("key_pos", 1.0, 0.15)):
+        off = copy.copy(sim)
+        setattr(off, field, getattr(sim, field) + delta)
+        r = tracking_reward(off, ref, c_sim, c_ref)
+        assert torch.allclose(r, torch.full((32,), 1.0 - weight), atol=1e-3), field
+    r = tracking_reward(sim, ref, c_sim + torch.tensor([0.1, 0.0, 0.0]), c_ref)
+    assert torch.allclose(r, torch.full((32,), 0.9 + 0.1 * np.exp(-10 * 0.01)), atol=1e-5)
+    turned = copy.copy(sim)  # root turned by 0.3 rad: pose term exp(-2 * 0.09)
+    turned.root_quat = R.quat_mul(R.yaw_quat(torch.full((32,), 0.3)), sim.root_quat)
+    assert torch.allclose(rotation_angle(turned.root_quat, sim.root_quat),
+                          torch.full((32,), 0.3), atol=1e-5)
+
+
+def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
+    dur = float(library.durations[0])
+    tracker = ReferenceTracker(library, 3, torch.device("cpu"))
+    clips = np.zeros(3, dtype=np.int64)
+    tracker.reset(np.arange(3), clips, np.array([0.1, 0.2, 0.5]))
+    times = np.array([dur + 0.05, 0.9, 0.6])  # world 0 enters cycle 1
+    raw, bodies = _raw(library, times)
+    yaw, shift = torch.tensor([0.4, -0.3, 0.2]), torch.tensor([[0.5, -0.2], [1.0, 1.0],
+                                                               [-1.0, 0.3]])
+    sim, _ = anchor(raw, bodies, yaw, shift)  # the character: turned and displaced
+    assert list(tracker.reanchor(sim, raw, clips, times)) == [0]
+    ref, _ = tracker.anchored(raw, bodies)
+    torch.testing.assert_close(ref.root_pos[0, :2], sim.root_pos[0, :2], atol=1e-5, rtol=0)
+    torch.testing.assert_close(R.heading(ref.root_quat[0]), R.heading(sim.root_quat[0]))
+    torch.testing.assert_close(ref.key_pos[0], sim.key_pos[0], atol=1e-5, rtol=0)
+    torch.testing.assert_close(ref.root_pos[1:], raw.root_pos[1:])  # others keep identity
+    assert len(tracker.reanchor(sim, raw, clips, times)) == 0  # once per cycle
+    state = tracker.state_dict()
+    other = ReferenceTracker(library, 3, torch.device("cpu"))
+    other.load_state_dict(state)
+    torch.testing.assert_close(other.anchored(raw, bodies)[0].root_pos, ref.root_pos)
+
+
+def test_reanchoring_keeps_a_drifting_character_near_its_reference(library):
+    """A character that follows the clip but drifts on the ground (2 cm back and 1 cm aside
+    per cycle, as a lagging policy would): without re-anchoring its distance to the reference
+    grows every cycle; with it, the distance stays below one cycle's drift (2.2 cm)."""
+    dur = float(library.durations[0])
+    times = np.arange(0.0, 8 * dur, 1 / 30)
+    clips = np.zeros(1, dtype=np.int64)
+    tracker = ReferenceTracker(library, 1, torch.device("cpu"))
+    tracker.reset(np.arange(1), clips, times[:1])
+    gaps, fixed_gaps = [], []
+    for t in times:
+        raw, bodies = _raw(library, np.array([t]))
+        k = torch.tensor([t / dur], dtype=torch.float32)
+        sim, _ = anchor(raw, bodies, 0.0 * k, torch.cat([-0.02 * k, 0.01 * k])[None])
+        ref, _ = tracker.anchored(raw, bodies)
+        gaps.append(float((sim.root_pos - ref.root_pos)[0, :2].norm()))
+        fixed_gaps.append(float((sim.root_pos - raw.root_pos)[0, :2].norm()))
+        tracker.reanchor(sim, raw, clips, np.array([t]))
+    assert fixed_gaps[-1] > 0.17
+    assert max(gaps) < 0.023
+
+
+def test_observation_holds_phase_and_reference_frames(library):
+    env = _env(library, 4, start_at_zero=True)
+    assert frame_dim() == 3 + 6 + 28 + 3 * 4
+    obs = env.reset()
+    state = env.sim_state()
+    assert torch.equal(obs[:, :81], F.amp_features(state))
+    torch.testing.assert_close(obs[:, 81:83], torch.tensor([[0.0, 1.0]] * 4))  # phase 0
+    raw, _ = _raw(library, np.full(4, env.dt))
+    torch.testing.assert_close(obs[:, 83:83 + 49], relative_frame(state, raw))
+    same = relative_frame(state, state)  # the character seen from itself: no offset
+    torch.testing.assert_close(same[:, :3], torch.zeros(4, 3))
+    torch.testing.assert_close(same[:, 9:37], state.joint_pos)
+    torch.testing.assert_close(same[:, 37:], F.amp_features(state)[:, -12:])  # key bodies
+    env2 = _env(library, 4, track_frames=1)
+    assert env2.num_obs == 81 + 2 + 49
+
+
+def test_far_from_the_reference_terminates(library):
+    env = _env(library, 2, start_at_zero=True)
+    env.reset()
+    s = env.backend.state()
+    qpos, qvel = s.qpos.copy(), s.qvel.copy()
+    qpos[1, 0] += 1.5  # world 1 displaced 1.5 m along x: its hands and feet are > 1 m off
+    env.backend.set_state(np.arange(2), qpos, qvel)
+    _, _, term, _, info = env.step(torch.zeros(2, 28))
+    assert term.tolist() == [False, True]
+    env = _env(library, 2, start_at_zero=True, track_termination_m=0.0)
+    env.reset()
+    env.backend.set_state(np.arange(2), qpos, qvel)
+    _, _, term, _, _ = env.step(torch.zeros(2, 28))
+    assert term.tolist() == [False, False]
