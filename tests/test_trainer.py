@@ -44,7 +44,8 @@ def _params(trainer: Trainer) -> list[torch.Tensor]:
     return out
 
 
-@pytest.mark.parametrize("preset", ["walk", "walk-heading-adaptive-hierarchical", "walk-tracking"])
+@pytest.mark.parametrize("preset", ["walk", "walk-heading-adaptive-hierarchical", "walk-tracking",
+                                    "walk-heading-normadv"])
 def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> None:
     cfg = _small(preset_config(preset))
     straight = Trainer(cfg, walk_library)
@@ -64,6 +65,26 @@ def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> N
     for a, b in zip(_params(straight), _params(resumed), strict=True):
         assert torch.equal(a, b)
     assert straight.weighting.state_dict() == resumed.weighting.state_dict()
+
+
+def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_library,
+                                                                     tmp_path: Path) -> None:
+    from motionprior.train.run import run_training
+
+    cfg = replace(_small(preset_config("walk-heading-normadv")), max_samples=8 * 8 * 3,
+                  eval_every=0, checkpoint_every=1)
+    trainer = Trainer(cfg, walk_library)
+    assert trainer.ppo.storage.rewards.shape == (8, 8, 2)
+    assert trainer.ppo.channel_weights.tolist() == [0.5, 0.5]
+    m = trainer.iterate()
+    assert {"ppo/value_loss/0", "ppo/value_loss/1", "ppo/explained_var/0",
+            "ppo/explained_var/1"} <= set(m)
+    rewards = trainer.ppo.storage.rewards  # channel 0 holds r_G unweighted, channel 1 r_S
+    assert torch.equal(rewards[..., 0], trainer._task_r)
+    assert m["reward/style"] == pytest.approx(float(rewards[..., 1].mean()), rel=1e-5)
+    assert run_training(cfg, tmp_path / "run", progress=False) == 0
+    ev, _ = evaluate_checkpoint(tmp_path / "run", 2, 0.5, (), None)
+    assert ev["fall_rate"] >= 0.0 and ev["dtw_pose_error_m"] > 0
 
 
 def test_toy_amp_learns_demo_velocity() -> None:

@@ -15,13 +15,14 @@ from motionprior.motion.errors import MotionFileError
 from motionprior.train.config import TrainConfig
 from motionprior.train.presets import preset_config
 
-VARIANTS = ("tracking", "amp", "adaptive", "hierarchical", "adaptive-hierarchical")
+VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical")
 
 
 @dataclass(frozen=True)
 class CompareArgs:
     variants: str = "tracking,amp,adaptive,hierarchical"
-    """Comma-separated variants: tracking, amp, adaptive, hierarchical, adaptive-hierarchical."""
+    """Comma-separated variants: tracking, amp, adaptive, normadv, hierarchical,
+    adaptive-hierarchical."""
     task: Literal["none", "heading"] = "heading"
     """Task of every run ('heading' is the AMP paper's setting, w_G = w_S = 0.5)."""
     seeds: int = 3
@@ -68,6 +69,7 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
         "tracking": "walk-tracking",
         "amp": "walk-heading" if heading else "walk",
         "adaptive": "walk-heading-adaptive",
+        "normadv": "walk-heading-normadv",
         "hierarchical": "walk-heading-hierarchical" if heading else "walk-hierarchical",
         "adaptive-hierarchical": "walk-heading-adaptive-hierarchical",
     }[variant]
@@ -105,8 +107,9 @@ def main(argv: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.task == "none":
-        for v in [v for v in variants if v.startswith("adaptive")]:
-            print(f"skipping {v}: adaptive weighting needs a task reward (use --task heading)")
+        for v in [v for v in variants if v.startswith("adaptive") or v == "normadv"]:
+            rule = "normadv" if v == "normadv" else "adaptive"
+            print(f"skipping {v}: {rule} weighting needs a task reward (use --task heading)")
             variants.remove(v)
     args.out.mkdir(parents=True, exist_ok=True)
     results = []
