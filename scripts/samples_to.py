@@ -1,16 +1,22 @@
 """Samples (and wall-clock) to a pose-error threshold, from runs' metrics.jsonl.
 
-    python scripts/samples_to.py RUN_DIR [RUN_DIR ...] [--threshold 0.05]
+    python scripts/samples_to.py [--threshold 0.05] SETTING=RUN[,RUN...] [SETTING=RUN...]
 
-For each run: the first periodic evaluation with DTW pose error <= threshold and fall rate 0,
-its samples and wall-clock minutes, and the best periodic DTW (issue 12's measure).
+For each run: the first periodic evaluation with DTW pose error <= threshold and fall rate 0
+(issue 12's measure), its samples and wall-clock minutes, and the best periodic DTW. One row
+per SETTING: its clip (from the runs' config.yaml), seeds, median and range of samples-to-
+threshold over the runs that reached it ("n/m reached"), median minutes, and the best DTW of
+each run. A bare RUN (no '=') is its own setting.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 from pathlib import Path
+
+import yaml
 
 
 def first_below(metrics: Path, threshold: float) -> tuple[dict | None, dict | None]:
@@ -23,18 +29,42 @@ def first_below(metrics: Path, threshold: float) -> tuple[dict | None, dict | No
     return hit, best
 
 
+def row(setting: str, runs: list[Path], threshold: float) -> str:
+    cfgs = [yaml.safe_load((r / "config.yaml").read_text()) for r in runs]
+    clips = sorted({Path(str(c["motion"])).stem.removeprefix("humanoid3d_") for c in cfgs})
+    seeds = ",".join(str(c["seed"]) for c in cfgs)
+    hits, bests, reached_at = [], [], []
+    for run in runs:
+        hit, best = first_below(run / "metrics.jsonl", threshold)
+        last = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])
+        if hit:
+            hits.append((hit["samples"], hit["wall_s"] / 60))
+        reached_at.append(f"{hit['samples'] / 1e6:.1f}M" if hit else
+                          f">{last['samples'] / 1e6:.1f}M")
+        bests.append(f"{best['eval/dtw_pose_error_m']:.3f}" if best else "–")
+    if hits:
+        s = [h[0] / 1e6 for h in hits]
+        med = (f"{statistics.median(s):.1f}M ({min(s):.1f}–{max(s):.1f}M)"
+               if len(hits) == len(runs) else f"{len(hits)}/{len(runs)} reached")
+        minutes = f"{statistics.median(h[1] for h in hits):.0f}"
+    else:
+        med, minutes = f"0/{len(runs)} reached", "–"
+    return (f"| {setting} | {', '.join(clips)} | {seeds} | {med} | {' / '.join(reached_at)} | "
+            f"{minutes} | {' / '.join(bests)} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("runs", nargs="+", type=Path)
+    p.add_argument("settings", nargs="+")
     p.add_argument("--threshold", type=float, default=0.05)
     a = p.parse_args()
-    print(f"| run | samples to {a.threshold:g} m | minutes | best periodic DTW (m) | at samples |")
-    print("| --- | --- | --- | --- | --- |")
-    for run in a.runs:
-        hit, best = first_below(run / "metrics.jsonl", a.threshold)
-        cells = (f"{hit['samples']:,} | {hit['wall_s'] / 60:.1f}" if hit else "not reached | –")
-        b = (f"{best['eval/dtw_pose_error_m']:.4f} | {best['samples']:,}" if best else "– | –")
-        print(f"| {run} | {cells} | {b} |")
+    print(f"| setting | clip | seeds | samples to {a.threshold:g} m: median (range) | per seed "
+          f"| minutes (median) | best periodic DTW per seed (m) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for item in a.settings:
+        label, sep, runs = item.partition("=")
+        paths = [Path(r) for r in (runs if sep else label).split(",")]
+        print(row(label if sep else str(paths[0]), paths, a.threshold))
 
 
 if __name__ == "__main__":
