@@ -306,3 +306,20 @@ def test_the_old_shipped_configs_stale_key_is_named_with_its_successor() -> None
         config_from_yaml(text, "config.yaml")
     assert str(err.value) == ("config.yaml: unknown key disc_steps (did you mean "
                               "disc.steps_per_iter?)")
+
+
+def test_stop_at_dtw_ends_the_run_at_the_first_qualifying_evaluation(tmp_path: Path) -> None:
+    from motionprior.train.run import run_training
+
+    base = replace(_small(preset_config("walk")), max_samples=8 * 8 * 4, eval_every=1,
+                   eval_episodes=2, eval_seconds=0.2, checkpoint_every=1)
+    # any DTW qualifies (10 m), and 0.2 s episodes from the reference do not fall
+    assert run_training(replace(base, stop_at_dtw=10.0), tmp_path / "stop", False) == 0
+    rows = (tmp_path / "stop" / "metrics.jsonl").read_text().splitlines()
+    assert len(rows) == 1 and json.loads(rows[0])["eval/fall_rate"] == 0.0
+    state = torch.load(tmp_path / "stop" / "last.pt", weights_only=True)
+    assert state["trainer"]["iteration"] == 1
+    # no threshold, or one no evaluation meets (1 micrometre): the whole budget
+    for name, stop in (("never", 0.0), ("unmet", 1e-6)):
+        run_training(replace(base, stop_at_dtw=stop), tmp_path / name, False)
+        assert len((tmp_path / name / "metrics.jsonl").read_text().splitlines()) == 4
