@@ -138,3 +138,18 @@ def test_far_from_the_reference_terminates(library):
     env.backend.set_state(np.arange(2), qpos, qvel)
     _, _, term, _, _ = env.step(torch.zeros(2, 28))
     assert term.tolist() == [False, False]
+
+
+def test_observation_after_a_cycle_boundary_uses_the_new_anchor(library):
+    # no termination of any kind: the (falling) character reaches the next cycle
+    env = _env(library, 1, start_at_zero=True, early_termination=False,
+               termination_height=-1.0, track_termination_m=0.0)
+    env.reset()
+    steps = int(np.ceil(library.durations[0] / env.dt))  # into the second cycle
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(torch.zeros(1, 28))
+        assert not (term.any() or trunc.any())
+    assert env.tracker.cycle[0] == 1 and float(env.tracker.shift.abs().sum()) > 0
+    raw, bodies = _raw(library, env.reference_time() + env.dt)
+    ref, _ = env.tracker.anchored(raw, bodies)
+    torch.testing.assert_close(obs[:, 83:83 + 49], relative_frame(env.sim_state(), ref))

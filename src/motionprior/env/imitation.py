@@ -232,7 +232,6 @@ class ImitationEnv:
         vec = self.layout.pack(state)
         self.history = torch.cat([self.history[:, 1:], vec[:, None, :]], dim=1)
         window = self.history.clone()
-        obs = self._observation(state)
         reward = self.task.reward(state.root_lin_vel)
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
@@ -253,6 +252,7 @@ class ImitationEnv:
                 gap = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1)
                 fell = fell | (gap > self.cfg.track_termination_m)
             self.tracker.reanchor(state, raw_ref, self.ref_clip, now)
+        obs = self._observation(state)  # after re-anchoring: next frames as the reward sees them
         terminated = fell | bad
         truncated = (self.steps >= self.max_steps).to(self.device) & ~terminated
         if self.cfg.tracking:
