@@ -52,8 +52,9 @@ class PPOConfig:
     schedule: Literal["fixed", "adaptive"] = "adaptive"
     """'adaptive' scales the learning rate by 1.5 per minibatch to keep the KL near desired_kl."""
     desired_kl: float = 0.05
-    """Target KL(old || new) per minibatch for the adaptive schedule (summed over 28 action
-    dimensions, so larger than the 0.01 of 12-joint robots)."""
+    """Target KL(old || new) per minibatch for the adaptive schedule. At 0.05 about half the
+    samples hit the ratio clip (clip fraction 0.4-0.55 in the walk runs); 0.01 learned more
+    slowly in one trial (results/samples-to-0.05)."""
     max_grad_norm: float = 1.0
     """Gradient-norm clip, applied to actor and critic separately so that a large early value
     loss does not shrink the policy step through a shared norm."""
