@@ -89,6 +89,13 @@ def _heading_inv(state: KinState) -> torch.Tensor:
     return R.yaw_quat(-R.heading(state.root_quat))
 
 
+def key_bodies_in_heading_frame(state: KinState) -> torch.Tensor:
+    """(N, K, 3) key-body positions relative to the root, in the root's heading frame."""
+    hinv = _heading_inv(state)
+    key_rel = state.key_pos - state.root_pos[:, None, :]
+    return R.quat_rotate(hinv[:, None, :].expand(-1, key_rel.shape[1], -1), key_rel)
+
+
 def _root_parts(state: KinState) -> tuple[torch.Tensor, ...]:
     """Root height, root orientation without heading (tan-norm), root linear and angular
     velocity in the heading frame, key-body positions relative to the root in the heading
@@ -96,11 +103,9 @@ def _root_parts(state: KinState) -> tuple[torch.Tensor, ...]:
     hinv = _heading_inv(state)
     n = state.root_pos.shape[0]
     local_rot = R.quat_mul(hinv, state.root_quat)
-    key_rel = state.key_pos - state.root_pos[:, None, :]
-    hk = hinv[:, None, :].expand(-1, key_rel.shape[1], -1)
     return (state.root_pos[:, 2:3], R.tan_norm(local_rot),
             R.quat_rotate(hinv, state.root_lin_vel), R.quat_rotate(hinv, state.root_ang_vel),
-            R.quat_rotate(hk, key_rel).reshape(n, -1))
+            key_bodies_in_heading_frame(state).reshape(n, -1))
 
 
 def global_features(state: KinState) -> torch.Tensor:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from motionprior.env import rotations as R
-from motionprior.env.features import KinState
+from motionprior.env.features import KinState, key_bodies_in_heading_frame
 
 
 def rotation_angle(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
@@ -19,12 +19,6 @@ def centre_of_mass(bodies: torch.Tensor, masses: torch.Tensor) -> torch.Tensor:
     the body frames' origins of both the character and the reference, so the two centres are
     the same function of the pose."""
     return (bodies * masses[:, None]).sum(-2) / masses.sum()
-
-
-def _ends_in_heading_frame(s: KinState) -> torch.Tensor:
-    hinv = R.yaw_quat(-R.heading(s.root_quat))
-    rel = s.key_pos - s.root_pos[:, None]
-    return R.quat_rotate(hinv[:, None].expand(-1, rel.shape[1], -1), rel)
 
 
 def tracking_reward(sim: KinState, ref: KinState, sim_com: torch.Tensor, ref_com: torch.Tensor,
@@ -42,7 +36,8 @@ def tracking_reward(sim: KinState, ref: KinState, sim_com: torch.Tensor, ref_com
     pose = ((sim.joint_pos - ref.joint_pos) ** 2).sum(-1) + rotation_angle(
         sim.root_quat, ref.root_quat) ** 2
     vel = ((sim.joint_vel - ref.joint_vel) ** 2).sum(-1)
-    end = ((_ends_in_heading_frame(sim) - _ends_in_heading_frame(ref)) ** 2).sum((-1, -2))
+    end = ((key_bodies_in_heading_frame(sim) - key_bodies_in_heading_frame(ref)) ** 2).sum(
+        (-1, -2))
     com = ((sim_com - ref_com) ** 2).sum(-1)
     return (w_pose * torch.exp(-2.0 * pose) + w_vel * torch.exp(-0.1 * vel)
             + w_end * torch.exp(-40.0 * end) + w_com * torch.exp(-10.0 * com))
