@@ -8,6 +8,8 @@ Recorded before issue 10's refactor (commit 4af625d) and after it: c0da4a47eb9f4
 c3cf43f2e36bae82, 2d46f3b317a14483. Issue 12 kept the first (PPO's reward channels are
 bit-identical for one channel) and changed the other two by design (the relative-loss
 adaptive rule; the re-anchored DeepMimic tracking): a84326a74e98810e, 1c9c057b986a1ed4.
+The tracking reward then moved from the DeepMimic paper's equations to its code's
+(env/rewards.py): 8e7a2d10b781f95d.
 """
 
 from __future__ import annotations

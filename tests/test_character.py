@@ -171,3 +171,14 @@ def test_fk_of_deepmimic_walk_matches_independent_fk(model):
         np.testing.assert_allclose(motion.body_pos[:, b], pos @ r.T, atol=1e-5, err_msg=joint)
         # every MJCF body frame is the R-image of its DeepMimic frame
         np.testing.assert_allclose(body_rot[:, b], r @ rot @ r.T, atol=1e-5, err_msg=joint)
+
+
+def test_diff_weights_are_deepmimics(shared_data):
+    """The tracking reward's joint weights and end effectors are humanoid3d.txt's: its
+    DiffWeight per joint, and the bodies at its IsEndEffector joints are the key bodies."""
+    skeleton = json.loads((shared_data / "deepmimic" / "characters" / "humanoid3d.txt")
+                          .read_text())["Skeleton"]["Joints"]
+    assert {j["Name"]: float(j["DiffWeight"]) for j in skeleton} == H.DIFF_WEIGHTS
+    drives = {b.joint: b.name for b in H.BODIES}
+    ends = {drives[j["Name"]] for j in skeleton if j["IsEndEffector"]}
+    assert ends == set(H.KEY_BODIES)

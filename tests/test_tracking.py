@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import copy
 
+import mujoco
 import numpy as np
 import pytest
 import torch
 
+from motionprior.characters import humanoid28
 from motionprior.env import features as F
+from motionprior.env import rewards as Rw
 from motionprior.env import rotations as R
 from motionprior.env.imitation import EnvConfig, ImitationEnv, reference_state
 from motionprior.env.rewards import centre_of_mass, rotation_angle, tracking_reward
@@ -43,23 +46,71 @@ def test_reward_is_one_on_the_reference_and_each_term_responds(library):
                                       s["joint_vel"]))
     sim, ref = env.sim_state(), F.KinState.from_motion_state(s)
     m = env._masses
-    c_sim = centre_of_mass(torch.from_numpy(env.backend.state().xpos.astype(np.float32)), m)
-    c_ref = centre_of_mass(torch.as_tensor(s["body_pos"], dtype=torch.float32), m)
-    assert torch.allclose(c_sim, c_ref, atol=1e-5)
-    assert torch.allclose(tracking_reward(sim, ref, c_sim, c_ref), torch.ones(32), atol=1e-5)
-    # each term at its DeepMimic weight: a large error in one term removes exactly that weight
-    for field, delta, weight in (("joint_pos", 3.0, 0.65), ("joint_vel", 30.0, 0.1),
-                                 ("key_pos", 1.0, 0.15)):
+    bodies = torch.from_numpy(env.backend.state().xpos.astype(np.float32))
+    ref_bodies = torch.as_tensor(s["body_pos"], dtype=torch.float32)
+    torch.testing.assert_close(bodies, ref_bodies, atol=1e-5, rtol=0)
+    torch.testing.assert_close(centre_of_mass(bodies, m), centre_of_mass(ref_bodies, m))
+    v = torch.zeros(32, 3)
+
+    def reward(st: F.KinState = sim, cv: torch.Tensor = v):
+        return tracking_reward(st, ref, cv, v)
+
+    torch.testing.assert_close(reward(), torch.ones(32), atol=1e-5, rtol=0)
+    # each term at DeepMimic's code weights: a large error in one removes exactly its weight
+    for field, delta, weight in (("joint_pos", 1.5, 0.5), ("joint_vel", 30.0, 0.05),
+                                 ("root_lin_vel", 100.0, 0.2)):
         off = copy.copy(sim)
         setattr(off, field, getattr(sim, field) + delta)
-        r = tracking_reward(off, ref, c_sim, c_ref)
-        assert torch.allclose(r, torch.full((32,), 1.0 - weight), atol=1e-3), field
-    r = tracking_reward(sim, ref, c_sim + torch.tensor([0.1, 0.0, 0.0]), c_ref)
-    assert torch.allclose(r, torch.full((32,), 0.9 + 0.1 * np.exp(-10 * 0.01)), atol=1e-5)
-    turned = copy.copy(sim)  # root turned by 0.3 rad: pose term exp(-2 * 0.09)
+        torch.testing.assert_close(reward(off), torch.full((32,), 1.0 - weight), atol=1e-3,
+                                   rtol=0, msg=field)
+    feet = copy.copy(sim)
+    feet.key_pos = sim.key_pos.clone()
+    feet.key_pos[:, humanoid28.KEY_BODIES.index("left_foot"), 2] += 0.1  # 10 cm higher
+    torch.testing.assert_close(reward(feet), torch.full((32,), 0.85 + 0.15 * np.exp(-0.1)))
+    cv = torch.tensor([[1.0, 0.0, 0.0]]).expand(32, 3)  # centre of mass 1 m/s off
+    torch.testing.assert_close(reward(cv=cv), torch.full((32,), 0.9 + 0.1 * np.exp(-1.0)))
+    # pose: the weighted mean of squared joint angles; the left knee (weight 0.3 / 4.8) 0.4
+    # rad off gives exp(-2 * 0.0625 * 0.16)
+    knee = copy.copy(sim)
+    knee.joint_pos = sim.joint_pos.clone()
+    knee.joint_pos[:, humanoid28.dof_slices()["left_knee"]] += 0.4
+    torch.testing.assert_close(reward(knee), torch.full((32,), 0.5 + 0.5 * np.exp(-0.02)))
+    turned = copy.copy(sim)  # root turned by 0.3 rad
     turned.root_quat = R.quat_mul(R.yaw_quat(torch.full((32,), 0.3)), sim.root_quat)
-    assert torch.allclose(rotation_angle(turned.root_quat, sim.root_quat),
-                          torch.full((32,), 0.3), atol=1e-5)
+    torch.testing.assert_close(rotation_angle(turned.root_quat, sim.root_quat),
+                               torch.full((32,), 0.3))
+
+
+def test_joint_rotations_compose_a_ball_joints_hinges_as_the_simulator_does(library):
+    """A ball joint's rotation from its three hinges equals the body's orientation relative to
+    its parent in MuJoCo (chest: torso relative to pelvis)."""
+    env = _env(library, 5)
+    env.reset()
+    s = env.backend.state()
+    data = mujoco.MjData(env.model)
+    sim = env.sim_state()
+    q = Rw.joint_rotations(sim.joint_pos)
+    chest = list(humanoid28.dof_slices()).index("chest")
+    for i in range(5):
+        data.qpos[:] = s.qpos[i]
+        mujoco.mj_kinematics(env.model, data)
+        torso, pelvis = (humanoid28.BODY_NAMES.index(b) + 1 for b in ("torso", "pelvis"))
+        rel = R.quat_mul(R.quat_conjugate(torch.tensor(data.xquat[pelvis])),
+                         torch.tensor(data.xquat[torso]))
+        assert float(rotation_angle(q[i, chest].double(), rel)) < 1e-5
+
+
+def test_centre_of_mass_velocity_is_the_finite_difference_under_the_anchor(library):
+    tracker = ReferenceTracker(library, 2, torch.device("cpu"))
+    tracker.reset(np.arange(2), np.zeros(2, dtype=np.int64), np.zeros(2))
+    tracker.start_com(np.arange(2), torch.zeros(2, 3), torch.zeros(2, 3))
+    tracker.yaw[1] = np.pi / 2  # world 1's reference turned a quarter to the left
+    step = torch.tensor([[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    vel, ref_vel = tracker.com_velocities(step, step, 0.1)
+    torch.testing.assert_close(vel, torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))
+    torch.testing.assert_close(ref_vel, torch.tensor([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
+    vel, _ = tracker.com_velocities(step, step, 0.1)  # standing still since
+    torch.testing.assert_close(vel, torch.zeros(2, 3))
 
 
 def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
@@ -153,3 +204,20 @@ def test_observation_after_a_cycle_boundary_uses_the_new_anchor(library):
     raw, bodies = _raw(library, env.reference_time() + env.dt)
     ref, _ = env.tracker.anchored(raw, bodies)
     torch.testing.assert_close(obs[:, 83:83 + 49], relative_frame(env.sim_state(), ref))
+
+
+def test_a_reset_world_starts_its_centre_of_mass_velocity_on_the_reference(library):
+    """After a reference-state reset the previous centres are the character's and the
+    reference's (equal there); one step on, the character still moves with the reference:
+    both centre-of-mass velocities are near the clip's walking speed (within 0.5 m/s
+    under zero actions)."""
+    env = _env(library, 4)
+    env.reset()
+    torch.testing.assert_close(env.tracker.prev_com, env.tracker.prev_ref_com, atol=1e-4,
+                               rtol=0)
+    raw_com = env.tracker.prev_ref_com.clone()
+    env.step(torch.zeros(4, 28))
+    ref_vel = (env.tracker.prev_ref_com - raw_com) / env.dt
+    sim_vel = (env.tracker.prev_com - raw_com) / env.dt
+    assert float(ref_vel[:, :2].norm(dim=-1).min()) > 0.5  # the walk moves on
+    assert float((sim_vel - ref_vel).norm(dim=-1).max()) < 0.5

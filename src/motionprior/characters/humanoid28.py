@@ -116,8 +116,17 @@ def _hinges() -> tuple[Hinge, ...]:
 HINGES: tuple[Hinge, ...] = _hinges()
 BODY_NAMES: tuple[str, ...] = tuple(b.name for b in BODIES)
 NUM_DOF = len(HINGES)  # 28
+# hands and feet: AMP's key bodies, and the bodies at DeepMimic's end effectors (wrists, ankles)
 KEY_BODIES: tuple[str, ...] = ("right_hand", "left_hand", "right_foot", "left_foot")
 FOOT_BODIES: tuple[str, ...] = ("right_foot", "left_foot")
+# humanoid3d.txt's per-joint "DiffWeight": DeepMimic's imitation reward weights each joint's
+# pose and velocity error by these, normalised to sum 1 (the wrists, weight 0, are welded here).
+DIFF_WEIGHTS: dict[str, float] = {
+    "root": 1.0, "chest": 0.5, "neck": 0.3, "right_hip": 0.5, "right_knee": 0.3,
+    "right_ankle": 0.2, "right_shoulder": 0.3, "right_elbow": 0.2, "right_wrist": 0.0,
+    "left_hip": 0.5, "left_knee": 0.3, "left_ankle": 0.2, "left_shoulder": 0.3,
+    "left_elbow": 0.2, "left_wrist": 0.0,
+}
 # DeepMimic joint order of a motion frame (after root), with the number of values each has.
 DEEPMIMIC_FRAME_JOINTS: tuple[tuple[str, int], ...] = (
     ("chest", 4), ("neck", 4), ("right_hip", 4), ("right_knee", 1), ("right_ankle", 4),

@@ -125,7 +125,11 @@ class ImitationEnv:
     def _raw_reference(self, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
         """Every world's reference state and (N, 15, 3) body positions at `times`, before
         anchoring."""
-        s = reference_state(self.library, self.ref_clip, times)
+        return self._raw_reference_at(self.ref_clip, times)
+
+    def _raw_reference_at(self, clips: np.ndarray, times: np.ndarray
+                          ) -> tuple[F.KinState, torch.Tensor]:
+        s = reference_state(self.library, clips, times)
         body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
         return F.KinState.from_motion_state(s, self.device), body
 
@@ -182,6 +186,11 @@ class ImitationEnv:
             hist[torch.as_tensor(rsi), :-1] = self.layout.pack(ref).reshape(
                 -1, k - 1, self.layout.dim)
         self.history[tid] = hist
+        if self.cfg.tracking:
+            bodies = torch.from_numpy(self.backend.state().xpos[ids].astype(np.float32))
+            self.tracker.start_com(ids, centre_of_mass(bodies.to(self.device), self._masses),
+                                   centre_of_mass(self._raw_reference_at(clips, times)[1],
+                                                  self._masses))
 
     def state_dict(self) -> dict[str, object]:
         task = {k: v.clone() for k, v in vars(self.task).items() if isinstance(v, torch.Tensor)}
@@ -243,11 +252,12 @@ class ImitationEnv:
         if self.cfg.tracking:
             now = self.reference_time()
             raw_ref, raw_bodies = self._raw_reference(now)
-            ref, ref_bodies = self.tracker.anchored(raw_ref, raw_bodies)
+            ref, _ = self.tracker.anchored(raw_ref, raw_bodies)
             bodies = torch.from_numpy(raw.xpos.astype(np.float32)).to(self.device)
-            info["tracking_reward"] = tracking_reward(
-                state, ref, centre_of_mass(bodies, self._masses),
-                centre_of_mass(ref_bodies, self._masses))
+            com_vel, ref_com_vel = self.tracker.com_velocities(
+                centre_of_mass(bodies, self._masses), centre_of_mass(raw_bodies, self._masses),
+                self.dt)
+            info["tracking_reward"] = tracking_reward(state, ref, com_vel, ref_com_vel)
             if self.cfg.track_termination_m > 0:
                 gap = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1)
                 fell = fell | (gap > self.cfg.track_termination_m)

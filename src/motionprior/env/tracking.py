@@ -65,6 +65,10 @@ class ReferenceTracker:
         self.yaw = torch.zeros(num_envs, device=device)
         self.shift = torch.zeros(num_envs, 2, device=device)
         self.cycle = np.zeros(num_envs, dtype=np.int64)
+        # centres of mass one control step ago (character; reference before anchoring), for
+        # the reward's centre-of-mass velocities by finite differences
+        self.prev_com = torch.zeros(num_envs, 3, device=device)
+        self.prev_ref_com = torch.zeros(num_envs, 3, device=device)
 
     def _cycles(self, clips: np.ndarray, times: np.ndarray) -> np.ndarray:
         dur = self.library.durations[clips]
@@ -76,6 +80,21 @@ class ReferenceTracker:
         t = torch.as_tensor(ids, device=self.device)
         self.yaw[t], self.shift[t] = 0.0, 0.0
         self.cycle[ids] = self._cycles(clips, times)
+
+    def start_com(self, ids: np.ndarray, com: torch.Tensor, raw_ref_com: torch.Tensor) -> None:
+        """Worlds `ids` (re)started with these (len(ids), 3) centres of mass."""
+        t = torch.as_tensor(ids, device=self.device)
+        self.prev_com[t], self.prev_ref_com[t] = com, raw_ref_com
+
+    def com_velocities(self, com: torch.Tensor, raw_ref_com: torch.Tensor, dt: float
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Centre-of-mass velocities over the last step of the character and of the reference
+        (its raw velocity turned by the anchor, which moves the reference rigidly); the
+        current centres become the previous ones."""
+        vel = (com - self.prev_com) / dt
+        ref_vel = R.quat_rotate(R.yaw_quat(self.yaw), (raw_ref_com - self.prev_ref_com) / dt)
+        self.prev_com, self.prev_ref_com = com.clone(), raw_ref_com.clone()
+        return vel, ref_vel
 
     def anchored(self, raw: F.KinState, bodies: torch.Tensor, ids: np.ndarray | None = None
                  ) -> tuple[F.KinState, torch.Tensor]:
@@ -101,12 +120,18 @@ class ReferenceTracker:
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         return {"yaw": self.yaw.clone(), "shift": self.shift.clone(),
-                "cycle": torch.from_numpy(self.cycle.copy())}
+                "cycle": torch.from_numpy(self.cycle.copy()), "prev_com": self.prev_com.clone(),
+                "prev_ref_com": self.prev_ref_com.clone()}
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         self.yaw = state["yaw"].clone().to(self.device)
         self.shift = state["shift"].clone().to(self.device)
         self.cycle = state["cycle"].numpy().copy()
+        if "prev_com" not in state:
+            raise ValueError("the checkpoint's tracking state predates the centre-of-mass "
+                             "velocity term (retrain: its reward differs)")
+        self.prev_com = state["prev_com"].clone().to(self.device)
+        self.prev_ref_com = state["prev_ref_com"].clone().to(self.device)
 
 
 def phase_features(library: MotionLibrary, clips: np.ndarray, times: np.ndarray,

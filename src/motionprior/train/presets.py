@@ -39,7 +39,9 @@ def preset_config(name: str) -> TrainConfig:
     if "adaptive" in name:  # (1-a) w_G r_G + a w_S r_S at a=0.5 matches the fixed 0.5/0.5
         cfg = replace(cfg, weighting=replace(cfg.weighting, w_task=1.0, w_style=1.0))
     if name == "walk-tracking":
-        # DeepMimic: every episode starts on the reference (reference state initialisation)
+        # DeepMimic: every episode starts on the reference (reference state initialisation),
+        # discount 0.95; half the default exploration noise, toward DeepMimic's fixed 0.05
         cfg = replace(cfg, weighting=WeightingConfig(rule="fixed", w_task=0.0, w_style=1.0),
-                      env=replace(cfg.env, rsi_prob=1.0))
+                      env=replace(cfg.env, rsi_prob=1.0),
+                      ppo=replace(cfg.ppo, gamma=0.95, init_std=0.1))
     return cfg
