@@ -5,7 +5,8 @@
 Every `import motionprior.X...` / `from motionprior.X... import` in a file of package P (at
 module level or inside a function: lazy imports count too) is an edge P -> X. Rules: no cycle
 between packages; `amp` does not import `rl` (nor `rl` `amp`); `motion` imports neither `eval`,
-`env` nor `sim`; no source file over 400 lines.
+`env`, `sim` nor `retarget`; `retarget` (IK on the simulator's model) sits above `sim` and below
+`env` and `train`; no source file over 400 lines.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ def _source() -> Path:
 
 SRC = _source()
 FORBIDDEN = {("amp", "rl"), ("rl", "amp"), ("motion", "eval"), ("motion", "env"),
-             ("motion", "sim")}
+             ("motion", "sim"), ("motion", "retarget"), ("sim", "retarget"),
+             ("retarget", "env"), ("retarget", "train")}
 MAX_LINES = 400
 
 

@@ -42,11 +42,11 @@ from hostile_writers import (
 )
 
 from motionprior.characters import humanoid28 as H
+from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.deepmimic import load_deepmimic
 from motionprior.motion.library import read_manifest
 from motionprior.motion.npz import load_npz, save_npz
 from motionprior.motion.poselib import load_poselib
-from motionprior.motion.retarget import poselib_to_motion
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.config import TrainConfig, config_to_yaml, read_config
 

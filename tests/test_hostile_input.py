@@ -34,13 +34,13 @@ from hostile_writers import (
 from motionprior.errors import InputFileError
 from motionprior.motion import quat as Q
 from motionprior.motion import validate
+from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.deepmimic import load_deepmimic
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.library import read_manifest
 from motionprior.motion.motion import Motion
 from motionprior.motion.npz import load_npz
 from motionprior.motion.poselib import load_poselib
-from motionprior.motion.retarget import poselib_to_motion
 from motionprior.train.config import TrainConfig, read_config
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

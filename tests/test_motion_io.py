@@ -223,7 +223,7 @@ def test_list_folder_reports_unloadable_files(tmp_path: Path) -> None:
 
 def test_motion_modules_do_not_import_simulator() -> None:
     code = ("import sys\nimport motionprior.motion.io, motionprior.motion.npz, "
-            "motionprior.motion.health, motionprior.motion.retarget\n"
+            "motionprior.motion.health, motionprior.motion.amp_humanoid\n"
             "from motionprior.motion.io import load_motion\nload_motion('walk')\n"
             "bad = [m for m in sys.modules if m == 'mujoco' or m.startswith('motionprior.sim')"
             " or m == 'pybullet']\nassert not bad, bad\n")

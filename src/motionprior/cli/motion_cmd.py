@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -32,9 +32,12 @@ class InfoArgs:
     """Summary, health report and (for poselib files) the conversion floor of one clip."""
 
     clip: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="FILE|NAME")]
-    """Clip file (.txt DeepMimic, .npy poselib, .npz motionprior) or built-in name (walk)."""
+    """Clip file (.txt DeepMimic, .npy poselib, .npz motionprior, .bvh capture: retargeted)
+    or built-in name (walk)."""
     json: bool = False
     """Print the report as JSON instead of text."""
+    scale: float | None = None
+    """BVH: metres per file unit (default: detected from the skeleton's leg length)."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,8 @@ class ConvertArgs:
     """Cut to the best loop (last frame matches the new first frame) and mark it looping."""
     clamp_limits: bool = False
     """Clip hinge angles into the character's joint ranges."""
+    scale: float | None = None
+    """BVH: metres per file unit (default: detected from the skeleton's leg length)."""
 
 
 @dataclass(frozen=True)
@@ -123,15 +128,19 @@ def cmd_list(args: ListArgs) -> int:
     return 0
 
 
-def info_report(clip: str) -> dict[str, object]:
+def info_report(clip: str, scale: float | None = None) -> dict[str, object]:
     """Everything `motion info` prints, as a JSON-able dict."""
     from motionprior.motion import health
-    from motionprior.motion.io import load_motion, resolve_motion
+    from motionprior.motion.io import resolve_motion
+    from motionprior.retarget.load import load_clip
 
     path = resolve_motion(clip)
-    motion = _fk(load_motion(path))
+    motion, retarget = load_clip(path, scale)
+    motion = _fk(motion)
     report = {"summary": motion.summary(), "health": health.inspect(motion)}
     report["findings"] = health.findings(report["health"], motion.fps)
+    if retarget is not None:
+        report["retarget"] = asdict(retarget)
     if _is_poselib(path):
         from motionprior.eval.floor import conversion_floor
 
@@ -165,6 +174,17 @@ def _print_info(r: dict[str, object]) -> None:
     print(f"  angle wraps: {h['angle_wraps'] or 'none'}")
     for f in r["findings"]:
         print(f"  ! {f}")
+    if "retarget" in r:
+        t = r["retarget"]
+        print(f"retarget: {t['source_skeleton']} skeleton, unit {t['unit']} "
+              f"({t['metres_per_unit']:.5g} m), {t['up_axis']} up, leg {t['source_leg_m']:.3f} m "
+              f"scaled by {t['leg_scale']:.3f}"
+              f"{'; first frame dropped (a calibration pose)' if t['dropped_first_frame'] else ''}")
+        print(f"  IK residual to the targets: mean {t['residual_mean_m']:.2g} m, max "
+              f"{t['residual_max_m']:.2g} m; source key points vs humanoid28's proportions: "
+              f"mean {t['proportion_mean_m']:.3f} m, max {t['proportion_max_m']:.3f} m")
+        print(f"  largest hinge step between frames {t['max_joint_step_rad']:.3f} rad "
+              f"({t['max_joint_step_joint']}; 99th percentile {t['p99_joint_step_rad']:.3f})")
     if "conversion_floor" in r:
         c = r["conversion_floor"]
         print(f"conversion floor (file FK vs humanoid28 FK): mean {c['mean_m']:.3g} m, "
@@ -172,7 +192,7 @@ def _print_info(r: dict[str, object]) -> None:
 
 
 def cmd_info(args: InfoArgs) -> int:
-    report = info_report(args.clip)
+    report = info_report(args.clip, args.scale)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -186,7 +206,8 @@ def cmd_info(args: InfoArgs) -> int:
 def convert(args: ConvertArgs) -> Motion:
     """Load, fix and validate; returns the motion to write (nothing is written here)."""
     from motionprior.motion import health
-    from motionprior.motion.io import load_motion, resolve_motion
+    from motionprior.motion.io import resolve_motion
+    from motionprior.retarget.load import load_clip
 
     out = args.out
     if out.suffix.lower() != ".npz":
@@ -194,7 +215,7 @@ def convert(args: ConvertArgs) -> Motion:
     if not out.parent.is_dir():
         raise MotionFileError(out, "output folder does not exist")
     src = resolve_motion(args.src)
-    motion = load_motion(src)
+    motion, _ = load_clip(src, args.scale)
     steps = []
     if args.dedup:
         steps.append(("--dedup", health.dedup))
@@ -225,12 +246,17 @@ def cmd_convert(args: ConvertArgs) -> int:
 def main(argv: list[str] | None = None) -> int:
     """`motionprior motion SUBCOMMAND ...`."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    from motionprior.cli.export_cmd import ExportArgs, export
+
     args = _run_tyro(lambda a: tyro.extras.subcommand_cli_from_dict(
-        {"list": ListArgs, "info": InfoArgs, "convert": ConvertArgs},
-        prog="motionprior motion", description="List, inspect and convert motion clips.",
-        args=a), argv)
+        {"list": ListArgs, "info": InfoArgs, "convert": ConvertArgs, "export": ExportArgs},
+        prog="motionprior motion",
+        description="List, inspect, convert and export motion clips.", args=a), argv)
     if isinstance(args, int):
         return args
+    if isinstance(args, ExportArgs):
+        print(export(args))
+        return 0
     if isinstance(args, ListArgs):
         return cmd_list(args)
     if isinstance(args, InfoArgs):

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from motionprior.characters.humanoid28 import BODY_NAMES
+from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.pose_error import pose_error_per_frame
 from motionprior.motion.poselib import load_poselib
-from motionprior.motion.retarget import poselib_to_motion
 from motionprior.sim.kinematics import with_kinematics
 
 

@@ -66,8 +66,8 @@ def load_motion(name_or_path: str | Path) -> Motion:
         return load_deepmimic(path)
     if ext == ".npy":
         # imported here so loading DeepMimic clips does not pay for the poselib reader
+        from motionprior.motion.amp_humanoid import poselib_to_motion
         from motionprior.motion.poselib import load_poselib
-        from motionprior.motion.retarget import poselib_to_motion
 
         return poselib_to_motion(load_poselib(path), path)
     if ext == ".npz":

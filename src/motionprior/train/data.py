@@ -1,11 +1,18 @@
-"""The training data of a config: a clip name/file or a YAML manifest, with kinematics."""
+"""The training data of a config: a clip name/file (BVH captures included) or a YAML
+manifest, with kinematics."""
 
 from __future__ import annotations
 
 from motionprior.motion.errors import MotionFileError
-from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary, read_manifest
+from motionprior.motion.motion import Motion
+from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
+
+
+def load_motion(name_or_path: str) -> Motion:
+    """Any clip, captures (BVH) retargeted onto humanoid28 with the detected unit."""
+    return load_clip(name_or_path)[0]
 
 
 def build_library(motion: str) -> MotionLibrary:

@@ -11,10 +11,10 @@ import pytest
 from motionprior.characters import humanoid28 as H
 from motionprior.eval.floor import conversion_floor
 from motionprior.motion import quat as Q
+from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.io import load_motion
 from motionprior.motion.poselib import load_poselib
-from motionprior.motion.retarget import poselib_to_motion
 
 
 def _wrap(a: np.ndarray) -> dict:

@@ -1,0 +1,110 @@
+"""humanoid28 clips as BVH (y up, for animation tools) and back, exactly.
+
+The BVH skeleton is humanoid28's: one joint per body (the welded hands have no channels),
+offsets from `humanoid28.BODIES`, coordinates turned from our z-up frame to the y-up one by
+M = Rx(-90 deg): (x, y, z) -> (x, z, -y). A rotation about an axis u becomes one about M u, so
+a ball joint's hinges Rx(a) Ry(b) Rz(c) are the channels ``Xrotation Zrotation Yrotation``
+with angles (a, -b, c), and a knee or elbow (about -y) is ``Zrotation``. The root carries
+``Xposition Yposition Zposition Xrotation Yrotation Zrotation``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionprior.characters import humanoid28 as H
+from motionprior.motion import quat as Q
+from motionprior.motion.bvh import Bvh, BvhJoint
+from motionprior.motion.errors import MotionFileError
+from motionprior.motion.motion import Motion
+
+UNIT_SCALE = {"m": 1.0, "cm": 100.0}  # file units per metre
+M = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # z up -> y up
+_Q_M = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0])  # M as a quaternion
+ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+BALL_CHANNELS = ("Xrotation", "Zrotation", "Yrotation")
+BALL_SIGNS = np.array([1.0, -1.0, 1.0])  # channel value = sign * hinge angle (x, y, z)
+HINGE_CHANNELS = ("Zrotation",)
+# End Sites of the leaves (body frame, metres): the top of the head, the hands' and toes' tips
+END_SITES = {"head": (0.0, 0.0, 0.28), "right_hand": (0.0, 0.0, -0.06),
+             "left_hand": (0.0, 0.0, -0.06), "right_foot": (0.13, 0.0, -0.05),
+             "left_foot": (0.13, 0.0, -0.05)}
+
+
+def _channels(body: H.BodySpec) -> tuple[str, ...]:
+    return {"free": ROOT_CHANNELS, "ball": BALL_CHANNELS, "hinge": HINGE_CHANNELS,
+            "fixed": ()}[body.joint_type]
+
+
+def skeleton(unit: str = "m") -> tuple[BvhJoint, ...]:
+    s = UNIT_SCALE[unit]
+    return tuple(
+        BvhJoint(b.name, -1 if b.parent is None else H.BODY_NAMES.index(b.parent),
+                 M @ np.array(b.pos, dtype=np.float64) * s, _channels(b),
+                 M @ np.array(END_SITES[b.name]) * s if b.name in END_SITES else None)
+        for b in H.BODIES)
+
+
+def to_bvh(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray, fps: float,
+           unit: str = "m") -> Bvh:
+    """(T, 3), (T, 4) w-x-y-z, (T, 28) humanoid28 frames -> a BVH motion."""
+    if unit not in UNIT_SCALE:
+        raise ValueError(f"unit must be one of {', '.join(UNIT_SCALE)}, got {unit!r}")
+    q = Q.quat_mul(Q.quat_mul(np.broadcast_to(_Q_M, root_quat.shape), root_quat),
+                   Q.quat_conjugate(np.broadcast_to(_Q_M, root_quat.shape)))
+    root_rot = np.unwrap(Q.euler_xyz_from_quat(q), axis=0)
+    cols = [root_pos @ M.T * UNIT_SCALE[unit], np.rad2deg(root_rot)]
+    for body, dofs in zip((b for b in H.BODIES if b.joint_type in ("ball", "hinge", "fixed")),
+                          _dof_slices_with_fixed(), strict=True):
+        if body.joint_type == "ball":
+            cols.append(np.rad2deg(joint_pos[:, dofs] * BALL_SIGNS))
+        elif body.joint_type == "hinge":
+            cols.append(np.rad2deg(joint_pos[:, dofs]))
+    return Bvh(skeleton(unit), 1.0 / fps, np.concatenate(cols, axis=1))
+
+
+def _dof_slices_with_fixed() -> list[slice]:
+    """Per non-root body in BODIES order, its slice of the 28 hinges (empty if welded)."""
+    out, i = [], 0
+    for b in H.BODIES[1:]:
+        n = {"ball": 3, "hinge": 1}.get(b.joint_type, 0)
+        out.append(slice(i, i + n))
+        i += n
+    return out
+
+
+def is_humanoid28(bvh: Bvh) -> bool:
+    """Whether a BVH file claims humanoid28's skeleton (its body names, in order)."""
+    return bvh.names == H.BODY_NAMES
+
+
+def from_bvh(bvh: Bvh, path: str | Path) -> Motion:
+    """Exact inverse of `to_bvh` for a file on humanoid28's skeleton (any length unit)."""
+    ref = skeleton("m")
+    knee = H.BODY_NAMES.index("right_shin")
+    per_metre = float(np.linalg.norm(bvh.joints[knee].offset) / np.linalg.norm(ref[knee].offset))
+    for got, want in zip(bvh.joints, ref, strict=True):
+        if got.parent != want.parent or got.channels != want.channels:
+            raise MotionFileError(path, f"joint {got.name}: parent or channels are not "
+                                  f"humanoid28's ({' '.join(want.channels) or 'none'})")
+        if np.abs(got.offset / per_metre - want.offset).max() > 1e-4:
+            raise MotionFileError(path, f"joint {got.name}: offset "
+                                  f"{np.round(got.offset, 5).tolist()} is not humanoid28's bone "
+                                  f"at {per_metre:g} units per metre")
+    v = bvh.values
+    root_pos = v[:, :3] @ M / per_metre
+    q = Q.quat_from_euler_xyz(np.deg2rad(v[:, 3:6]))
+    root_quat = Q.quat_mul(Q.quat_mul(Q.quat_conjugate(np.broadcast_to(_Q_M, q.shape)), q),
+                           np.broadcast_to(_Q_M, q.shape))
+    root_quat *= np.where(root_quat[:, :1] < 0, -1.0, 1.0)
+    joint_pos = np.zeros((bvh.num_frames, H.NUM_DOF))
+    for body, dofs, sl in zip(H.BODIES[1:], _dof_slices_with_fixed(), bvh.channel_slices()[1:],
+                              strict=True):
+        if body.joint_type == "ball":
+            joint_pos[:, dofs] = np.deg2rad(v[:, sl]) * BALL_SIGNS
+        elif body.joint_type == "hinge":
+            joint_pos[:, dofs] = np.deg2rad(v[:, sl])
+    return Motion(Path(path).stem, str(path), 1.0 / bvh.frame_time, False, root_pos,
+                  root_quat, joint_pos)
