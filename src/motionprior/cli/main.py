@@ -15,6 +15,11 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
         return motion_cmd.main(argv)
 
+    def data(argv: list[str]) -> int:
+        from motionprior.cli import data_cmd
+
+        return data_cmd.main(argv)
+
     def pose_error(argv: list[str]) -> int:
         from motionprior.cli import motion_cmd
 
@@ -67,7 +72,8 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
     return {
         "demo": ("load the built-in walk, play it on the character, print pose errors", demo),
-        "motion": ("list, inspect and convert motion clips", motion),
+        "motion": ("list, inspect, convert and export motion clips", motion),
+        "data": ("build and summarise training datasets from manifests", data),
         "pose-error": ("pose error between two motions (time-aligned or DTW)", pose_error),
         "train": ("train a policy (PPO + AMP / tracking)", train),
         "eval": ("evaluate a trained policy", evaluate),

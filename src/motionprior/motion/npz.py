@@ -34,7 +34,6 @@ MAX_MEMBER_BYTES = MAX_FRAMES * NUM_DOF * 8 + 4096
 
 def save_npz(motion: Motion, path: str | Path) -> Path:
     """Write the motion to `path` (a `.npz`) via a temp file in the same folder + os.replace."""
-    path = Path(path)
     arrays = {
         "format": np.array(FORMAT), "version": np.array(VERSION, dtype=np.int64),
         "name": np.array(motion.name), "source": np.array(motion.source),
@@ -44,6 +43,12 @@ def save_npz(motion: Motion, path: str | Path) -> Path:
         "joint_pos": np.asarray(motion.joint_pos, dtype=np.float64),
         "fixes": np.array(json.dumps(list(motion.fixes))),
     }
+    return write_atomic(path, arrays)
+
+
+def write_atomic(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """`np.savez` to a temp file in the same folder, then os.replace onto `path`."""
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:  # a file object stops numpy appending ".npz"
@@ -57,7 +62,7 @@ def save_npz(motion: Motion, path: str | Path) -> Path:
     return path
 
 
-def _scalar(path: Path, data: dict[str, np.ndarray], key: str, kinds: str) -> object:
+def scalar(path: Path, data: dict[str, np.ndarray], key: str, kinds: str) -> object:
     arr = data[key]
     if arr.shape != () or arr.dtype.kind not in kinds:
         raise MotionFileError(path, f"'{key}' must be a scalar of kind {kinds!r}, got "
@@ -65,7 +70,7 @@ def _scalar(path: Path, data: dict[str, np.ndarray], key: str, kinds: str) -> ob
     return arr.item()
 
 
-def _frames(path: Path, data: dict[str, np.ndarray], key: str, width: int) -> np.ndarray:
+def frames(path: Path, data: dict[str, np.ndarray], key: str, width: int) -> np.ndarray:
     arr = data[key]
     if arr.ndim != 2 or arr.shape[1] != width or arr.dtype.kind != "f":
         raise MotionFileError(path, f"'{key}' must be float (T, {width}), got {arr.dtype} "
@@ -95,7 +100,10 @@ def _check_member(path: Path, archive: zipfile.ZipFile, info: zipfile.ZipInfo) -
                               f"{dtype}, more than its {info.file_size} bytes")
 
 
-def _read(path: Path) -> dict[str, np.ndarray]:
+def read_members(path: Path, keys: tuple[str, ...] = KEYS, fmt: str = FORMAT
+                 ) -> dict[str, np.ndarray]:
+    """The archive's arrays, exactly `keys` (else an error naming `fmt`), each member checked
+    (`_check_member`) before it is read."""
     try:
         # Opened here, not by np.load: numpy leaks its own handle when the zip is corrupt.
         with path.open("rb") as f:
@@ -109,16 +117,15 @@ def _read(path: Path) -> dict[str, np.ndarray]:
             f.seek(0)
             with np.load(f, allow_pickle=False) as z:
                 names = set(z.files)
-                missing = [k for k in KEYS if k not in names]
+                missing = [k for k in keys if k not in names]
                 if missing:
-                    raise MotionFileError(path, f"not a {FORMAT} file: missing keys {missing}")
-                extra = sorted(names - set(KEYS))
+                    raise MotionFileError(path, f"not a {fmt} file: missing keys {missing}")
+                extra = sorted(names - set(keys))
                 if extra:
-                    raise MotionFileError(path, f"unexpected keys {extra} for {FORMAT} "
-                                          f"v{VERSION}")
+                    raise MotionFileError(path, f"unexpected keys {extra} for {fmt}")
                 for info in z.zip.infolist():
                     _check_member(path, z.zip, info)
-                return {k: z[k] for k in KEYS}
+                return {k: z[k] for k in keys}
     except MotionFileError:
         raise
     except FileNotFoundError:
@@ -133,28 +140,28 @@ def _read(path: Path) -> dict[str, np.ndarray]:
 def load_npz(path: str | Path) -> Motion:
     """Read and validate a clip written by `save_npz` (version 1 only)."""
     path = Path(path)
-    data = _read(path)
-    fmt = _scalar(path, data, "format", "U")
+    data = read_members(path)
+    fmt = scalar(path, data, "format", "U")
     if fmt != FORMAT:
         raise MotionFileError(path, f"format is {fmt!r}, expected {FORMAT!r}")
-    version = _scalar(path, data, "version", "iu")
+    version = scalar(path, data, "version", "iu")
     if version != VERSION:
         raise MotionFileError(path, f"format version {version} is not supported (only "
                               f"{VERSION}); convert it again with this motionprior")
-    name = _scalar(path, data, "name", "U")
-    source = _scalar(path, data, "source", "U")
-    fps = check_fps(path, _scalar(path, data, "fps", "iuf"))
-    loop = _scalar(path, data, "loop", "b")
-    root_pos = _frames(path, data, "root_pos", 3)
-    root_quat = _frames(path, data, "root_quat", 4)
-    joint_pos = _frames(path, data, "joint_pos", NUM_DOF)
+    name = scalar(path, data, "name", "U")
+    source = scalar(path, data, "source", "U")
+    fps = check_fps(path, scalar(path, data, "fps", "iuf"))
+    loop = scalar(path, data, "loop", "b")
+    root_pos = frames(path, data, "root_pos", 3)
+    root_quat = frames(path, data, "root_quat", 4)
+    joint_pos = frames(path, data, "joint_pos", NUM_DOF)
     t = root_pos.shape[0]
     if root_quat.shape[0] != t or joint_pos.shape[0] != t:
         raise MotionFileError(path, f"frame counts differ: root_pos {t}, root_quat "
                               f"{root_quat.shape[0]}, joint_pos {joint_pos.shape[0]}")
     check_frames(path, fps, root_pos, root_quat, joint_pos)  # counts, bounds, unit quats
     try:
-        fixes = json.loads(_scalar(path, data, "fixes", "U"))
+        fixes = json.loads(scalar(path, data, "fixes", "U"))
     except json.JSONDecodeError as e:
         raise MotionFileError(path, f"'fixes' is not valid JSON: {e.msg}") from None
     if not isinstance(fixes, list) or not all(isinstance(f, str) for f in fixes):

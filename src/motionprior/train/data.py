@@ -3,6 +3,7 @@ manifest, with kinematics."""
 
 from __future__ import annotations
 
+from motionprior.motion.dataset import is_dataset, load_dataset
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.library import MotionLibrary, read_manifest
 from motionprior.motion.motion import Motion
@@ -16,8 +17,17 @@ def load_motion(name_or_path: str) -> Motion:
 
 
 def build_library(motion: str) -> MotionLibrary:
-    """A clip name/file, or a YAML manifest of clips with weights. A bad clip of a manifest
-    is reported with the manifest and the entry that names it."""
+    """A clip name/file, a built dataset (its train split), or a YAML manifest of clips with
+    weights. A bad clip of a manifest is reported with the manifest and the entry that names
+    it."""
+    if motion.endswith(".npz") and is_dataset(motion):
+        clips, weights = load_dataset(motion).select("train")
+        if not clips:
+            raise MotionFileError(motion, "the dataset has no train clips")
+        try:
+            return MotionLibrary([with_kinematics(m) for m in clips], weights)
+        except ValueError as e:
+            raise MotionFileError(motion, str(e)) from None
     if not motion.endswith((".yaml", ".yml")):
         return MotionLibrary([with_kinematics(load_motion(motion))])
     items = read_manifest(motion)

@@ -1,0 +1,1 @@
+"""Training datasets: manifests of clips, built once into a packed `.npz`."""

@@ -1,0 +1,143 @@
+"""Dataset manifests: which clips, from where, how weighted, trimmed, mirrored and split.
+
+```yaml
+root: ../../../shared/data/cmu     # folder of globs and relative files (default: this file's)
+test_fraction: 0.25                 # clips drawn for the test split (default 0)
+seed: 0                             # of that draw (by clip name, so stable as clips come and go)
+clips:
+  - glob: "*_01.bvh"                # or file: PATH_OR_BUILTIN_NAME (exactly one of the two)
+    weight: 1.0                     # per matched clip (default 1)
+    trim: [0.1, null]               # seconds kept: [start, end]; null = the clip's own end
+    mirror: true                    # also add the left/right mirror (same weight and split)
+    split: train                    # force the split of these clips (default: drawn)
+    scale: 0.0564                   # BVH: metres per file unit (default: detected)
+    ground: clip                    # put the lowest foot point on the floor: once (clip) or
+                                    # every frame (frame), after trimming; default: as is
+```
+Strict: unknown keys, wrong types and globs matching nothing are errors naming the manifest
+and the entry.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from motionprior.motion.errors import MotionFileError
+from motionprior.motion.io import builtin_clips
+from motionprior.motion.validate import did_you_mean
+
+TOP_KEYS = ("root", "test_fraction", "seed", "clips")
+ENTRY_KEYS = ("glob", "file", "weight", "trim", "mirror", "split", "scale", "ground")
+
+
+@dataclass(frozen=True)
+class ClipSpec:
+    source: str  # a file path or a built-in clip name
+    weight: float = 1.0
+    trim: tuple[float, float | None] | None = None
+    mirror: bool = False
+    split: str | None = None
+    scale: float | None = None
+    ground: str | None = None  # health.ground mode: "clip" or "frame"
+
+
+@dataclass(frozen=True)
+class Manifest:
+    path: Path
+    root: Path  # folder of the globs and relative files; clip names are relative to it
+    clips: tuple[ClipSpec, ...]
+    test_fraction: float = 0.0
+    seed: int = 0
+
+
+def _number(path: Path, where: str, key: str, value: object, low: float = 0.0) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+            value) or value < low:
+        raise MotionFileError(path, f"{where}: '{key}' must be a finite number >= {low:g}, "
+                              f"got {value!r}")
+    return float(value)
+
+
+def _entry(path: Path, root: Path, i: int, item: object) -> list[ClipSpec]:
+    where = f"clips[{i}]"
+    if not isinstance(item, dict):
+        raise MotionFileError(path, f"{where} must be a mapping like {{glob: '*.bvh'}}, got "
+                              f"{type(item).__name__}")
+    for key in item:
+        if key not in ENTRY_KEYS:
+            raise MotionFileError(path, f"{where}: unknown key {key!r}"
+                                  f"{did_you_mean(key, ENTRY_KEYS)}")
+    if ("glob" in item) == ("file" in item):
+        raise MotionFileError(path, f"{where} needs exactly one of 'glob' and 'file'")
+    weight = _number(path, where, "weight", item.get("weight", 1.0))
+    trim = item.get("trim")
+    if trim is not None:
+        if not isinstance(trim, list) or len(trim) != 2:
+            raise MotionFileError(path, f"{where}: 'trim' must be [start, end] in seconds")
+        start = _number(path, where, "trim start", trim[0])
+        end = None if trim[1] is None else _number(path, where, "trim end", trim[1])
+        if end is not None and end <= start:
+            raise MotionFileError(path, f"{where}: 'trim' end {end} is not after its start")
+        trim = (start, end)
+    mirror = item.get("mirror", False)
+    if not isinstance(mirror, bool):
+        raise MotionFileError(path, f"{where}: 'mirror' must be true or false")
+    split = item.get("split")
+    if split not in (None, "train", "test"):
+        raise MotionFileError(path, f"{where}: 'split' must be train or test, got {split!r}")
+    scale = item.get("scale")
+    if scale is not None:
+        scale = _number(path, where, "scale", scale, 1e-9)
+    ground = item.get("ground")
+    if ground not in (None, "clip", "frame"):
+        raise MotionFileError(path, f"{where}: 'ground' must be clip or frame, got {ground!r}")
+    if "file" in item:
+        f = item["file"]
+        if not isinstance(f, str) or not f:
+            raise MotionFileError(path, f"{where}: 'file' must be a path or a clip name")
+        sources = [f if f in builtin_clips() and not (root / f).exists() else str(root / f)]
+    else:
+        pattern = item["glob"]
+        if not isinstance(pattern, str) or not pattern:
+            raise MotionFileError(path, f"{where}: 'glob' must be a pattern like '*.bvh'")
+        sources = [str(p) for p in sorted(root.glob(pattern)) if p.is_file()]
+        if not sources:
+            raise MotionFileError(path, f"{where}: glob {pattern!r} matches no file under "
+                                  f"{root}")
+    return [ClipSpec(s, weight, trim, mirror, split, scale, ground) for s in sources]
+
+
+def read_dataset_manifest(path: str | Path) -> Manifest:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise MotionFileError(path, "file not found") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError, TypeError) as e:
+        raise MotionFileError(path, f"cannot read YAML ({e.__class__.__name__})") from None
+    if not isinstance(data, dict):
+        raise MotionFileError(path, "a dataset manifest is a mapping with a 'clips' list")
+    for key in data:
+        if key not in TOP_KEYS:
+            raise MotionFileError(path, f"unknown key {key!r}{did_you_mean(key, TOP_KEYS)}")
+    root = data.get("root", ".")
+    if not isinstance(root, str):
+        raise MotionFileError(path, "'root' must be a folder path")
+    root = (path.parent / root).resolve()
+    if not root.is_dir():
+        raise MotionFileError(path, f"'root' {root} is not a folder")
+    fraction = _number(path, "manifest", "test_fraction", data.get("test_fraction", 0.0))
+    if fraction >= 1:
+        raise MotionFileError(path, "'test_fraction' must be below 1")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise MotionFileError(path, f"'seed' must be an integer, got {seed!r}")
+    items = data.get("clips")
+    if not isinstance(items, list) or not items:
+        raise MotionFileError(path, "'clips' must be a non-empty list")
+    clips = [c for i, item in enumerate(items) for c in _entry(path, root, i, item)]
+    return Manifest(path, root, tuple(clips), fraction, seed)
