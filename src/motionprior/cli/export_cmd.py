@@ -31,6 +31,8 @@ class ExportArgs:
     """Frame rate (default: the clip's own; a policy's control rate)."""
     scale: float | None = None
     """BVH input: metres per file unit (default: detected)."""
+    body_model: Path | None = None
+    """AMASS input: its SMPL-H / SMPL-X body model (.npz)."""
 
 
 def frames(args: ExportArgs) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -46,7 +48,7 @@ def frames(args: ExportArgs) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]
         return (*split_qpos(pb.qpos[:, 0]), fps)
     from motionprior.retarget.load import load_clip
 
-    motion, _ = load_clip(args.target, args.scale)
+    motion, _ = load_clip(args.target, args.scale, args.body_model)
     if args.fps is None:
         return motion.root_pos, motion.root_quat, motion.joint_pos, float(motion.fps)
     s = interpolate(motion, np.arange(0.0, motion.duration + 1e-9, 1.0 / args.fps))

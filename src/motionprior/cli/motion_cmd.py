@@ -32,12 +32,14 @@ class InfoArgs:
     """Summary, health report and (for poselib files) the conversion floor of one clip."""
 
     clip: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="FILE|NAME")]
-    """Clip file (.txt DeepMimic, .npy poselib, .npz motionprior, .bvh capture: retargeted)
-    or built-in name (walk)."""
+    """Clip file (.txt DeepMimic, .npy poselib, .npz motionprior; captures, retargeted: .bvh,
+    AMASS .npz) or built-in name (walk)."""
     json: bool = False
     """Print the report as JSON instead of text."""
     scale: float | None = None
     """BVH: metres per file unit (default: detected from the skeleton's leg length)."""
+    body_model: Path | None = None
+    """AMASS .npz input: the SMPL-H / SMPL-X body model (.npz) its betas refer to."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,8 @@ class ConvertArgs:
     """Clip hinge angles into the character's joint ranges."""
     scale: float | None = None
     """BVH: metres per file unit (default: detected from the skeleton's leg length)."""
+    body_model: Path | None = None
+    """AMASS .npz input: the SMPL-H / SMPL-X body model (.npz) its betas refer to."""
 
 
 @dataclass(frozen=True)
@@ -128,14 +132,15 @@ def cmd_list(args: ListArgs) -> int:
     return 0
 
 
-def info_report(clip: str, scale: float | None = None) -> dict[str, object]:
+def info_report(clip: str, scale: float | None = None,
+                body_model: Path | None = None) -> dict[str, object]:
     """Everything `motion info` prints, as a JSON-able dict."""
     from motionprior.motion import health
     from motionprior.motion.io import resolve_motion
     from motionprior.retarget.load import load_clip
 
     path = resolve_motion(clip)
-    motion, retarget = load_clip(path, scale)
+    motion, retarget = load_clip(path, scale, body_model)
     motion = _fk(motion)
     report = {"summary": motion.summary(), "health": health.inspect(motion)}
     report["findings"] = health.findings(report["health"], motion.fps)
@@ -192,7 +197,7 @@ def _print_info(r: dict[str, object]) -> None:
 
 
 def cmd_info(args: InfoArgs) -> int:
-    report = info_report(args.clip, args.scale)
+    report = info_report(args.clip, args.scale, args.body_model)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -215,7 +220,7 @@ def convert(args: ConvertArgs) -> Motion:
     if not out.parent.is_dir():
         raise MotionFileError(out, "output folder does not exist")
     src = resolve_motion(args.src)
-    motion, _ = load_clip(src, args.scale)
+    motion, _ = load_clip(src, args.scale, args.body_model)
     steps = []
     if args.dedup:
         steps.append(("--dedup", health.dedup))

@@ -76,7 +76,7 @@ def build(manifest: Manifest, advance: Callable[[str], None] | None = None) -> D
         if advance is not None:
             advance(name)
         try:
-            motion, retarget = load_clip(spec.source, spec.scale)
+            motion, retarget = load_clip(spec.source, spec.scale, manifest.body_model)
             motion = motion.with_frames(name=name)
             if spec.trim is not None:
                 motion = trim(motion, *spec.trim)

@@ -4,6 +4,7 @@
 root: ../../../shared/data/cmu     # folder of globs and relative files (default: this file's)
 test_fraction: 0.25                 # clips drawn for the test split (default 0)
 seed: 0                             # of that draw (by clip name, so stable as clips come and go)
+body_model: models/smplh_neutral.npz  # AMASS clips: the SMPL-H/X model (.npz) of their betas
 clips:
   - glob: "*_01.bvh"                # or file: PATH_OR_BUILTIN_NAME (exactly one of the two)
     weight: 1.0                     # per matched clip (default 1)
@@ -30,7 +31,7 @@ from motionprior.motion.errors import MotionFileError
 from motionprior.motion.io import builtin_clips
 from motionprior.motion.validate import did_you_mean
 
-TOP_KEYS = ("root", "test_fraction", "seed", "clips")
+TOP_KEYS = ("root", "test_fraction", "seed", "body_model", "clips")
 ENTRY_KEYS = ("glob", "file", "weight", "trim", "mirror", "split", "scale", "ground")
 
 
@@ -52,6 +53,7 @@ class Manifest:
     clips: tuple[ClipSpec, ...]
     test_fraction: float = 0.0
     seed: int = 0
+    body_model: Path | None = None
 
 
 def _number(path: Path, where: str, key: str, value: object, low: float = 0.0) -> float:
@@ -136,8 +138,15 @@ def read_dataset_manifest(path: str | Path) -> Manifest:
     seed = data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int):
         raise MotionFileError(path, f"'seed' must be an integer, got {seed!r}")
+    body_model = data.get("body_model")
+    if body_model is not None:
+        if not isinstance(body_model, str):
+            raise MotionFileError(path, "'body_model' must be a file path")
+        body_model = (path.parent / body_model).resolve()
+        if not body_model.is_file():
+            raise MotionFileError(path, f"'body_model' {body_model} is not a file")
     items = data.get("clips")
     if not isinstance(items, list) or not items:
         raise MotionFileError(path, "'clips' must be a non-empty list")
     clips = [c for i, item in enumerate(items) for c in _entry(path, root, i, item)]
-    return Manifest(path, root, tuple(clips), fraction, seed)
+    return Manifest(path, root, tuple(clips), fraction, seed, body_model)

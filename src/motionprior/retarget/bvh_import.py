@@ -1,134 +1,23 @@
-"""BVH captures onto humanoid28: read, detect units and the up axis, scale by leg length,
-solve IK on the key points, and report how well the pose was matched."""
+"""BVH captures onto humanoid28: the file's forward kinematics as a `SourceMotion` (its
+rest pose: every channel zero), less a leading calibration frame, retargeted."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from motionprior.characters import humanoid28
 from motionprior.motion.bvh import Bvh, forward_kinematics, load_bvh
-from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion
 from motionprior.retarget import ik
-from motionprior.retarget.keypoints import KEY_NAMES, LEG, SOURCE_MAPS, SourceMap, detect_map
-
-# metres per file unit, tried in this order; the one that gives a leg (hip to ankle) nearest
-# an adult's 0.8 m wins, if it gives 0.55-1.15 m
-UNITS: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254,
-                           "cmu": 0.0254 / 0.45}
-ADULT_LEG_M, LEG_RANGE_M = 0.8, (0.55, 1.15)
-# thigh + shin: the knee's and the ankle's offsets from their parents
-TARGET_LEG_M = float(sum(np.linalg.norm(b.pos) for b in humanoid28.BODIES
-                         if b.name in ("right_shin", "right_foot")))
+from motionprior.retarget.source import RetargetReport, SourceMotion, retarget
 
 
-@dataclass(frozen=True)
-class RetargetReport:
-    """What a retarget did, for `motion info` and dataset reports."""
-
-    source_skeleton: str
-    unit: str  # detected or "given"
-    metres_per_unit: float
-    up_axis: str
-    source_leg_m: float
-    leg_scale: float  # humanoid28 leg / source leg
-    residual_mean_m: float  # key points after IK to their targets, over frames and points
-    residual_max_m: float
-    residual_per_point_m: dict[str, float]
-    proportion_mean_m: float  # scaled source key points to the targets on our proportions
-    proportion_max_m: float
-    max_joint_step_rad: float  # largest hinge change between two frames (smoothness)
-    max_joint_step_joint: str
-    p99_joint_step_rad: float
-    dropped_first_frame: bool  # a calibration pose before the capture (`drop_rest_frame`)
-
-
-def leg_length(keys: np.ndarray) -> float:
-    """Mean hip-to-ankle length (thigh + shin) of (K, 3) key points of one frame."""
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    return float(2 * np.mean([np.linalg.norm(keys[i[a]] - keys[i[b]]) for a, b in LEG]))
-
-
-def detect_unit(leg_units: float, path: str | Path) -> tuple[str, float]:
-    best = min(UNITS.items(), key=lambda u: abs(np.log(leg_units * u[1] / ADULT_LEG_M)))
-    leg = leg_units * best[1]
-    if not LEG_RANGE_M[0] <= leg <= LEG_RANGE_M[1]:
-        raise MotionFileError(path, f"cannot tell the length unit: the leg measures "
-                              f"{leg_units:.4g} units, no unit ({', '.join(UNITS)}) makes that "
-                              f"an adult's leg; pass --scale METRES_PER_UNIT")
-    return best
-
-
-def detect_up(keys: np.ndarray, path: str | Path) -> int:
-    """The axis (0, 1, 2) along which the head stands above the ankles in frame 0."""
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    rise = keys[i["head"]] - 0.5 * (keys[i["right_ankle"]] + keys[i["left_ankle"]])
-    axis = int(np.argmax(np.abs(rise)))
-    if rise[axis] <= 0 or np.abs(rise[axis]) < 2 * np.sort(np.abs(rise))[-2]:
-        raise MotionFileError(path, f"cannot tell the up axis: head minus ankles in the first "
-                              f"frame is {np.round(rise, 3).tolist()}")
-    return axis
-
-
-def z_up_rotation(up: int) -> np.ndarray:
-    """The proper rotation (no mirror) taking axis `up` (0, 1, 2) to z."""
-    return {0: np.array([[0.0, 1, 0], [0, 0, 1], [1, 0, 0]]),  # (x, y, z) -> (y, z, x)
-            1: np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]),  # Rx(+90): (x, -z, y)
-            2: np.eye(3)}[up]
-
-
-def rest_axes(bvh: Bvh, smap: SourceMap) -> np.ndarray:
-    """(3, 3) columns forward, left, up of the skeleton's rest pose (all channels zero), in
-    the file's coordinates: every joint's frame there is the file's, so these are also the
-    directions of humanoid28's body axes (x forward, y left, z up) in each source joint."""
-    rest = Bvh(bvh.joints, bvh.frame_time, np.zeros((1, bvh.values.shape[1])))
-    keys = smap.key_positions(bvh.names, forward_kinematics(rest)[0])[0]
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    up = keys[i["head"]] - 0.5 * (keys[i["right_ankle"]] + keys[i["left_ankle"]])
-    left = keys[i["left_hip"]] - keys[i["right_hip"]]
-    up /= np.linalg.norm(up)
-    left -= up * (left @ up)
-    left /= np.linalg.norm(left)
-    return np.stack([np.cross(left, up), left, up], -1)
-
-
-def source_map(bvh: Bvh, path: str | Path) -> SourceMap:
-    found = detect_map(bvh.names)
-    if found is None:
-        known = "; ".join(f"{m.name}: {', '.join(sorted(m.joints())[:4])}, ..."
-                          for m in SOURCE_MAPS)
-        raise MotionFileError(path, f"unknown skeleton ({len(bvh.names)} joints: "
-                              f"{', '.join(bvh.names[:5])}, ...); known skeletons: {known}")
-    return found
-
-
-def bvh_targets(bvh: Bvh, path: str | Path, scale: float | None = None
-                ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, object]]:
-    """(T, K, 3) key points in metres, z up, scaled to humanoid28's leg; (T, 3, 3) world
-    orientations of the bodies that copy a source joint's; and how (units, axes, scale)."""
-    smap = source_map(bvh, path)
+def bvh_source(bvh: Bvh) -> SourceMotion:
     positions, rotations, _ = forward_kinematics(bvh)
-    keys = smap.key_positions(bvh.names, positions)
-    leg_units = leg_length(keys[0])
-    if scale is None:
-        unit, per_unit = detect_unit(leg_units, path)
-    else:
-        if not (np.isfinite(scale) and scale > 0):
-            raise MotionFileError(path, f"--scale must be a positive number, got {scale}")
-        unit, per_unit = "given", float(scale)
-    up = z_up_rotation(detect_up(keys[0], path))
-    source_leg = leg_units * per_unit
-    info = {"source_skeleton": smap.name, "unit": unit, "metres_per_unit": per_unit,
-            "up_axis": "xyz"[detect_up(keys[0], path)], "source_leg_m": source_leg,
-            "leg_scale": TARGET_LEG_M / source_leg}
-    axes = rest_axes(bvh, smap)
-    index = {n: j for j, n in enumerate(bvh.names)}
-    orientations = {body: up @ rotations[:, index[joint]] @ axes
-                    for body, joint in smap.frames.items()}
-    return keys * per_unit @ up.T * info["leg_scale"], orientations, info
+    rest = Bvh(bvh.joints, bvh.frame_time, np.zeros((1, bvh.values.shape[1])))
+    return SourceMotion(bvh.names, positions, rotations, forward_kinematics(rest)[0][0],
+                        1.0 / bvh.frame_time)
 
 
 REST_JUMP_DEG, REST_JUMP_RATIO = 30.0, 10.0
@@ -157,25 +46,5 @@ def bvh_to_motion(path: str | Path, scale: float | None = None,
 
 def retarget_bvh(bvh: Bvh, path: str | Path, scale: float | None = None,
                  ik_cfg: ik.IKConfig | None = None) -> tuple[Motion, RetargetReport]:
-    path = Path(path)
     bvh, dropped = drop_rest_frame(bvh)
-    if bvh.num_frames < 2:
-        raise MotionFileError(path, "a clip needs at least 2 frames")
-    keys, orientations, info = bvh_targets(bvh, path, scale)
-    targets = ik.proportional_targets(keys, orientations)
-    qpos, residual = ik.solve(targets, orientations, ik_cfg or ik.IKConfig())
-    root_pos, root_quat, joint_pos = ik.qpos_parts(qpos)
-    motion = Motion(path.stem, str(path), 1.0 / bvh.frame_time, False, root_pos, root_quat,
-                    joint_pos)
-    proportion = np.linalg.norm(targets - keys, axis=-1)
-    step = np.abs(np.diff(joint_pos, axis=0))
-    worst = int(np.unravel_index(np.argmax(step), step.shape)[1])
-    report = RetargetReport(
-        residual_mean_m=float(residual.mean()), residual_max_m=float(residual.max()),
-        residual_per_point_m={k: float(r) for k, r in zip(KEY_NAMES, residual.mean(0),
-                                                           strict=True)},
-        proportion_mean_m=float(proportion.mean()), proportion_max_m=float(proportion.max()),
-        max_joint_step_rad=float(step.max()),
-        max_joint_step_joint=humanoid28.HINGES[worst].name,
-        p99_joint_step_rad=float(np.percentile(step, 99)), dropped_first_frame=dropped, **info)
-    return motion, report
+    return retarget(bvh_source(bvh), path, scale, ik_cfg, dropped)

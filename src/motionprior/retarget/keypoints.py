@@ -107,7 +107,14 @@ CMU_MAX = SourceMap("cmu-3dsmax", _sided(
      "shoulder": ("RightShoulder", "LeftShoulder"), "elbow": ("RightElbow", "LeftElbow"),
      "wrist": ("RightWrist", "LeftWrist")}),
     {"pelvis": "Hips", "torso": "Chest2", "head": "Head"})
-SOURCE_MAPS: tuple[SourceMap, ...] = (CMU, CMU_MAX)
+# SMPL's body joints (AMASS: SMPL-H, SMPL-X; `retarget.amass.SMPL_BODY`)
+SMPL = SourceMap("smpl", _sided(
+    {"pelvis": ("L_Hip", "R_Hip"), "chest": ("Spine2",), "neck": ("Neck",), "head": ("Head",)},
+    {"hip": ("R_Hip", "L_Hip"), "knee": ("R_Knee", "L_Knee"), "ankle": ("R_Ankle", "L_Ankle"),
+     "toe": ("R_Foot", "L_Foot"), "shoulder": ("R_Shoulder", "L_Shoulder"),
+     "elbow": ("R_Elbow", "L_Elbow"), "wrist": ("R_Wrist", "L_Wrist")}),
+    {"pelvis": "Pelvis", "torso": "Spine3", "head": "Head"})
+SOURCE_MAPS: tuple[SourceMap, ...] = (CMU, CMU_MAX, SMPL)
 
 
 def detect_map(names: tuple[str, ...]) -> SourceMap | None:
