@@ -165,3 +165,16 @@ def test_cmu_captures_retarget_smoothly(shared_data: Path):
         assert report.dropped_first_frame == (name != "131_01"), name
         assert report.max_joint_step_rad < 0.65, name
         assert report.residual_mean_m < 1e-3, name
+
+
+def test_render_and_serve_load_bvh_captures(walk, tmp_path):
+    """The viewers' clip loader (render, serve) takes BVH: a foreign skeleton is retargeted."""
+    from motionprior.viz.playback import load_clips
+
+    path = tmp_path / "cap.bvh"
+    path.write_text(format_bvh(cmu_named(BH.to_bvh(walk.root_pos, walk.root_quat,
+                                                    walk.joint_pos, walk.fps))))
+    clips = load_clips(path)
+    assert list(clips) == ["cap"]
+    err = np.linalg.norm(with_kinematics(clips["cap"]).body_pos - walk.body_pos, axis=-1)
+    assert err.max() < 2e-3

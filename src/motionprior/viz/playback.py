@@ -49,15 +49,18 @@ def is_policy(target: str | Path) -> bool:
 
 def load_clips(target: str | Path) -> dict[str, Motion]:
     """Clips by name from a clip (file or built-in name), a YAML manifest or a folder."""
+    # imported here: retargeting imports mujoco, which must wait for the GL backend choice
+    from motionprior.retarget.load import load_clip
+
     p = Path(target)
     if p.suffix.lower() in (".yaml", ".yml"):
-        pairs = [(Path(f).stem, load_motion(f)) for f, _ in read_manifest(p)]
+        pairs = [(Path(f).stem, load_clip(f)[0]) for f, _ in read_manifest(p)]
     elif p.is_dir():
         pairs = [(e.name, load_motion(e.path)) for e in list_clips(p) if e.error is None]
         if not pairs:
             raise MotionFileError(p, "no readable clip in this folder")
     else:
-        motion = load_motion(target)
+        motion = load_clip(target)[0]  # captures (BVH) retargeted
         pairs = [(motion.name, motion)]
     out: dict[str, Motion] = {}
     for name, motion in pairs:
