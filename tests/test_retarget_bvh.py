@@ -178,3 +178,20 @@ def test_render_and_serve_load_bvh_captures(walk, tmp_path):
     assert list(clips) == ["cap"]
     err = np.linalg.norm(with_kinematics(clips["cap"]).body_pos - walk.body_pos, axis=-1)
     assert err.max() < 2e-3
+
+
+@pytest.mark.parametrize("text, words", [
+    ("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 2 Xposition\n}\nMOTION\nFrames: 1\n"
+     "Frame Time: 0.1\n0 0\n", "joint 'Hips': unknown channel '}' (CHANNELS says 2)"),
+    ("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 1 Xposition\n}\nMOTION\nFrames: 3\n"
+     "Frame Time: 0.1\n0\n0\n", "MOTION has 2 values on 2 lines; 3 frames x 1 channels need 3"),
+    ("HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 1 Xposition\n}\nMOTION\nFrames: 2\n"
+     "Frame Time: 0.1\n0\n0\n", "unknown skeleton (1 joints: Hips, ...)"),
+])
+def test_cli_convert_of_a_bad_bvh_writes_nothing(tmp_path, capsys, text, words):
+    bad = tmp_path / "bad.bvh"
+    bad.write_text(text)
+    assert main(["motion", "convert", str(bad), str(tmp_path / "out.npz")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {bad}: ") and words in err[0]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.bvh"]
