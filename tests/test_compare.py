@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from motionprior.cli.compare_cmd import parse_budget
-from motionprior.eval.stats import mean_ci95, permutation_p
+from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
 
 CLI = [sys.executable, "-m", "motionprior.cli.main", "compare"]
 
@@ -30,6 +30,14 @@ def test_stats_hand_values() -> None:
     assert mean == 2.0 and abs(half - 4.303 * 1.0 / 3**0.5) < 1e-9
     assert permutation_p([1.0, 2.0], [10.0, 11.0]) == pytest.approx(2 / 6)
     assert permutation_p([1.0, 1.0], [1.0, 1.0]) == 1.0
+    # Welch: va = 1/3, vb = 5/12, se = sqrt(3/4); df = 4.96 -> 4 (t 2.776)
+    diff, half = welch_diff_ci95([1.0, 2.0, 3.0], [2.0, 3.0, 4.0, 5.0])
+    assert diff == -1.5 and half == pytest.approx(2.776 * 0.75**0.5)
+    # Hedges: pooled sd sqrt((2 + 5) / 5), d = -1.5 / 1.1832, J = 1 - 3 / 19
+    assert hedges_g([1.0, 2.0, 3.0], [2.0, 3.0, 4.0, 5.0]) == pytest.approx(
+        -1.5 / (7 / 5) ** 0.5 * (1 - 3 / 19))
+    assert permutation_p([1.0, 2.0, 3.0, 4.0, 5.0], [6.0, 7.0, 8.0, 9.0, 10.0]) == \
+        pytest.approx(2 / 252)
 
 
 def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
@@ -46,8 +54,17 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert all(r["samples"] == 512 for r in results["runs"])
     report = (out / "report.md").read_text()
     assert "| amp | 2 |" in report and "| hierarchical | 2 |" in report
-    assert "within noise" in report
-    assert (out / "learning_curves.png").stat().st_size > 0
+    assert "not distinguishable from amp" in report
+    assert (out / "runs" / "amp-s0" / "eval_best.json").exists() == (
+        out / "runs" / "amp-s0" / "best.pt").exists()
+
+    # a fresh machine's view: the report from finished runs only, the rest listed
+    p = subprocess.run(CLI + [*args[:-6], "--seeds", "3", "--report-only", "--episodes", "2",
+                              "--seconds", "1", "--out", str(out)],
+                       capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "still to run: amp-s2, hierarchical-s2" in (out / "report.md").read_text()
+    assert not (out / "runs" / "amp-s2").exists()
 
     (out / "runs" / "amp-s1" / "eval.json").unlink()  # an interrupted run
     p = subprocess.run(CLI + args, capture_output=True, text=True, timeout=900)
@@ -60,6 +77,12 @@ def test_compare_bad_input(tmp_path: Path) -> None:
     p = subprocess.run(CLI + ["--variants", "amp,magic", "--out", str(tmp_path / "x")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "magic" in p.stderr
+    p = subprocess.run(CLI + ["--variants", "amp,amp-data", "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "the amp-data arm needs --dataset" in p.stderr
+    p = subprocess.run(CLI + ["--dataset", "walk", "--out", str(tmp_path / "x")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "add amp-data to --variants" in p.stderr
     p = subprocess.run(CLI + ["--budget", "soon", "--out", str(tmp_path / "y")],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "budget" in p.stderr and "Traceback" not in p.stderr
@@ -78,14 +101,32 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
 
     results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
                run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9)]
+    for seed, second in ((0, 0.04), (1, 0.06)):  # amp's periodic evaluations
+        folder = tmp_path / f"amp{seed}"
+        folder.mkdir()
+        folder.joinpath("metrics.jsonl").write_text("\n".join(json.dumps(d) for d in (
+            {"samples": 1_000_000, "eval/dtw_pose_error_m": 0.08, "eval/fall_rate": 0.0},
+            {"samples": 2_000_000, "eval/dtw_pose_error_m": second, "eval/fall_rate": 0.0},
+            {"samples": 3_000_000, "eval/dtw_pose_error_m": 0.03, "eval/fall_rate": 0.0})))
     args = SimpleNamespace(out=tmp_path, variants="amp,tracking", task="heading",
                            motion="walk", dataset=None, budget="1M", seeds=2, episodes=4,
                            seconds=5.0)
-    write_report(args, results)
-    rows = {line.split("|")[1].strip(): line for line in
-            (tmp_path / "report.md").read_text().splitlines() if line.startswith("| ")}
-    assert "did not learn to walk" in rows["tracking"]
-    assert "did not learn to walk" not in rows["amp"]
+    write_report(args, results, remaining=("amp-s2",))
+    text = (tmp_path / "report.md").read_text()
+    table, versus = text.split("| arm | against amp")
+    rows = {line.split("|")[1].strip(): line for line in table.splitlines()
+            if line.startswith("| ")}
+    against = {line.split("|")[1].strip(): line for line in versus.splitlines()
+               if line.startswith("| ")}
+    assert "did not learn to walk" in against["tracking"]
+    assert "did not learn to walk" not in against["amp"]
     # the fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
     assert "0.050 [0.000, 0.685]" in rows["amp"]
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
+    # tracking - amp = 0.195 m; Welch: se = sqrt(0.005/2 + 0.00005/2) = 0.0502, df ~ 1 -> t 12.706
+    assert "0.1950 m higher than amp (95% CI -0.4435 to +0.8335 m), p = 0.333" in text
+    assert "not distinguishable from amp" in against["tracking"]
+    assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
+    assert "| 2.5M; 2/2 |" in against["amp"]  # seed 0 at 2M, seed 1 at 3M
+    assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
+    assert (tmp_path / "learning_curves.png").stat().st_size > 0

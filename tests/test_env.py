@@ -16,7 +16,7 @@ from motionprior.env.imitation import (
     EnvConfig,
     ImitationEnv,
 )
-from motionprior.env.tasks import HeadingTask, TaskConfig, heading_reward
+from motionprior.env.tasks import HeadingTask, TaskConfig, heading_errors, heading_reward
 from motionprior.motion import quat as Q
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary
@@ -305,3 +305,12 @@ def test_bench_physics_only_replays_the_env_targets():
     assert rec.replay_sps() > 0
     np.testing.assert_array_equal(env.backend.state().qpos, after_env)
     assert not np.array_equal(rec.rows["qpos"], after_env)  # the worlds did move
+
+
+def test_heading_errors_by_hand():
+    direction = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    speed = torch.tensor([1.0, 1.0, 0.8])
+    vel = torch.tensor([[0.5, 0.5, 0.0], [-1.0, 0.0, 0.3], [0.0, 0.8, 0.0]])
+    err = heading_errors(direction, speed, vel)
+    torch.testing.assert_close(err, torch.tensor([[0.5, np.pi / 4], [2.0, np.pi],
+                                                  [0.0, 0.0]]))

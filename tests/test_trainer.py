@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from dataclasses import replace
@@ -85,6 +86,9 @@ def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_librar
     assert run_training(cfg, tmp_path / "run", progress=False) == 0
     ev, _ = evaluate_checkpoint(tmp_path / "run", 2, 0.5, (), None)
     assert ev["fall_rate"] >= 0.0 and ev["dtw_pose_error_m"] > 0
+    # the heading task's errors: an untrained policy barely moves toward 0.8-1.3 m/s targets
+    assert 0.3 < ev["heading_speed_error_mps"] < 2.0
+    assert 0.0 <= ev["heading_direction_error_rad"] <= math.pi
 
 
 def test_toy_amp_learns_demo_velocity() -> None:

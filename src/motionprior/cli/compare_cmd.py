@@ -15,14 +15,15 @@ from motionprior.motion.errors import MotionFileError
 from motionprior.train.config import TrainConfig
 from motionprior.train.presets import preset_config
 
-VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical")
+VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical",
+            "amp-data")
 
 
 @dataclass(frozen=True)
 class CompareArgs:
     variants: str = "tracking,amp,adaptive,hierarchical"
     """Comma-separated variants: tracking, amp, adaptive, normadv, hierarchical,
-    adaptive-hierarchical."""
+    adaptive-hierarchical, amp-data (amp trained on --dataset)."""
     task: Literal["none", "heading"] = "heading"
     """Task of every run ('heading' is the AMP paper's setting, w_G = w_S = 0.5)."""
     seeds: int = 3
@@ -33,9 +34,11 @@ class CompareArgs:
     motion: str = "walk"
     """The reference clip: pose error is always measured against it."""
     dataset: str | None = None
-    """Train on this multi-clip YAML manifest instead of the reference clip (custom data)."""
+    """The custom data of the amp-data arm: a built dataset (.npz) or a YAML manifest of
+    clips. Every arm is evaluated against --motion and the references."""
     reference: tuple[str, ...] = ()
-    """Extra reference clips for DTW pose error, e.g. the ProtoMotions walk."""
+    """Extra reference clips for DTW pose error; the first is the primary metric (e.g. the
+    ProtoMotions walk)."""
     out: Path = Path("results/compare/default")
     """Comparison folder: runs/, results.json, report.md, plots."""
     episodes: int = 32
@@ -46,6 +49,11 @@ class CompareArgs:
     """Parallel worlds per run."""
     nthread: int = 0
     """Simulation threads per run (0: all usable cores)."""
+    commit: bool = False
+    """git-commit each finished run's small artifacts (config, metrics, evaluations,
+    provenance, policy.pt) and the report, so a fresh clone continues with the rest."""
+    report_only: bool = False
+    """Train nothing: write the report from the finished runs (listing the remaining ones)."""
 
 
 def parse_budget(text: str) -> tuple[float, int]:
@@ -72,39 +80,68 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
         "normadv": "walk-heading-normadv",
         "hierarchical": "walk-heading-hierarchical" if heading else "walk-hierarchical",
         "adaptive-hierarchical": "walk-heading-adaptive-hierarchical",
+        "amp-data": "walk-heading" if heading else "walk",
     }[variant]
     cfg = preset_config(preset)
     if variant == "tracking" and heading:
         cfg = replace(cfg, env=replace(cfg.env, task=replace(cfg.env.task, name="heading")),
                       weighting=replace(cfg.weighting, w_task=0.5, w_style=0.5))
     minutes, samples = parse_budget(args.budget)
-    return replace(cfg, motion=args.dataset or args.motion, seed=seed, max_minutes=minutes,
+    motion = args.dataset if variant == "amp-data" else args.motion
+    return replace(cfg, motion=motion, seed=seed, max_minutes=minutes,
                    max_samples=samples, env=replace(cfg.env, num_envs=args.num_envs,
                                                          nthread=args.nthread))
 
 
-def main(argv: list[str]) -> int:
-    """Train every (variant, seed) with the same budget, one after another, evaluate each final
-    policy with the same evaluator, and write report.md, results.json and learning curves.
-    Resumable: finished runs are skipped and interrupted ones resumed."""
-    from motionprior.train.data import build_library
-    from motionprior.train.evaluation import evaluate_checkpoint
-    from motionprior.train.run import resume_training, run_training
+def git_commit(paths: list[Path], message: str) -> None:
+    """Commit `paths` (git's ignore rules keep checkpoints out) in their repository."""
+    import subprocess
 
-    args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
-    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+    where = paths[0].resolve().parent
+    top = subprocess.run(["git", "-C", str(where), "rev-parse", "--show-toplevel"],
+                         capture_output=True, text=True)
+    if top.returncode != 0:
+        raise ValueError(f"--commit: {where} is not inside a git repository")
+    subprocess.run(["git", "-C", top.stdout.strip(), "add", "--", *map(str, paths)],
+                   check=True)
+    subprocess.run(["git", "-C", top.stdout.strip(), "commit", "-q", "-m", message, "--",
+                    *map(str, paths)], check=False)
+
+
+def _validate(args: CompareArgs, variants: list[str]) -> str | None:
+    """The first problem with the arguments, as an error line, or None."""
+    from motionprior.train.data import build_library
+
     unknown = [v for v in variants if v not in VARIANTS]
     if unknown:
-        print(f"error: unknown variant(s) {', '.join(unknown)}; choose from "
-              f"{', '.join(VARIANTS)}", file=sys.stderr)
-        return 2
+        return f"unknown variant(s) {', '.join(unknown)}; choose from {', '.join(VARIANTS)}"
+    if ("amp-data" in variants) != (args.dataset is not None):
+        return ("the amp-data arm needs --dataset, and --dataset is only for it"
+                if "amp-data" in variants else "--dataset is the data of the amp-data arm; "
+                "add amp-data to --variants")
     try:
         parse_budget(args.budget)
         build_library(args.motion)
         if args.dataset:
             build_library(args.dataset)
     except (ValueError, MotionFileError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        return str(e)
+    return None
+
+
+def main(argv: list[str]) -> int:
+    """Train every (variant, seed) with the same budget, one after another, evaluate each final
+    policy (and best.pt, labelled) with the same evaluator, and write report.md, results.json
+    and learning curves. Resumable: finished runs (an eval.json) are skipped, interrupted ones
+    resumed from last.pt where this machine has it, else restarted."""
+    from motionprior.train.evaluation import evaluate_checkpoint
+    from motionprior.train.run import resume_training, run_training
+
+    args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
+    variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+    problem = _validate(args, variants)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
         return 2
     if args.task == "none":
         for v in [v for v in variants if v.startswith("adaptive") or v == "normadv"]:
@@ -112,13 +149,17 @@ def main(argv: list[str]) -> int:
             print(f"skipping {v}: {rule} weighting needs a task reward (use --task heading)")
             variants.remove(v)
     args.out.mkdir(parents=True, exist_ok=True)
-    results = []
+    references = (args.motion, *args.reference)
+    results, remaining = [], []
     for variant in variants:
         for seed in range(args.seeds):
             run = args.out / "runs" / f"{variant}-s{seed}"
             done = run / "eval.json"
             if done.exists():
                 print(f"{run.name}: finished, skipped")
+            elif args.report_only:
+                remaining.append(run.name)
+                continue
             else:
                 if (run / "last.pt").exists():  # exactly the recorded configuration
                     print(f"{run.name}: resuming")
@@ -126,11 +167,28 @@ def main(argv: list[str]) -> int:
                 else:
                     run_training(run_config(variant, args.task, seed, args), run,
                                  progress=sys.stdout.isatty())
-                evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds,
-                                    (args.motion, *args.reference), done,
-                                    motion_override=args.motion)
-            results.append({"variant": variant, "seed": seed, "run": str(run),
-                            **json.loads(done.read_text())})
-    write_report(args, results)
-    print(f"report: {args.out / 'report.md'}")
+                if (run / "best.pt").exists():
+                    evaluate_checkpoint(run / "best.pt", args.episodes, args.seconds,
+                                        references, run / "eval_best.json",
+                                        motion_override=args.motion)
+                evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds, references,
+                                    done, motion_override=args.motion)
+                if args.commit:
+                    git_commit([run], f"compare {args.out.name}: {run.name} finished")
+            entry = {"variant": variant, "seed": seed, "run": str(run),
+                     **json.loads(done.read_text())}
+            best = run / "eval_best.json"
+            if best.exists():
+                entry["best"] = {k: v for k, v in json.loads(best.read_text()).items()
+                                 if k != "provenance"}
+            results.append(entry)
+    if results:
+        write_report(args, results, tuple(remaining))
+        print(f"report: {args.out / 'report.md'}")
+        if args.commit and not args.report_only:
+            git_commit([args.out / n for n in ("report.md", "results.json")
+                        if (args.out / n).exists()]
+                       + [p for p in args.out.glob("*.png")], f"compare {args.out.name}: report")
+    else:
+        print("no finished run to report yet")
     return 0

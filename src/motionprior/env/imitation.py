@@ -242,8 +242,12 @@ class ImitationEnv:
         self.history = torch.cat([self.history[:, 1:], vec[:, None, :]], dim=1)
         window = self.history.clone()
         reward = self.task.reward(state.root_lin_vel)
+        if self.task.has_reward:  # for evaluation; the same targets as the reward's
+            info_task = self.task.errors(state.root_lin_vel)
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
+        if self.task.has_reward:
+            info["task_errors"] = info_task
         height = state.root_pos[:, 2]
         fell = height < self.cfg.termination_height
         if self.cfg.early_termination:

@@ -21,6 +21,17 @@ def heading_reward(target_dir: torch.Tensor, target_speed: torch.Tensor,
     return torch.exp(-0.25 * shortfall**2)
 
 
+def heading_errors(target_dir: torch.Tensor, target_speed: torch.Tensor,
+                   root_lin_vel: torch.Tensor) -> torch.Tensor:
+    """(N, 2): speed error |v* - d*.v| (m/s) and direction error (rad) between the ground
+    velocity and the target direction, for evaluation."""
+    v = root_lin_vel[:, :2]
+    speed_error = (target_speed - (target_dir * v).sum(-1)).abs()
+    cross = target_dir[:, 0] * v[:, 1] - target_dir[:, 1] * v[:, 0]
+    angle = torch.atan2(cross, (target_dir * v).sum(-1)).abs()
+    return torch.stack([speed_error, angle], -1)
+
+
 @dataclass(frozen=True)
 class TaskConfig:
     name: Literal["none", "heading"] = "none"
@@ -95,6 +106,9 @@ class HeadingTask:
 
     def reward(self, root_lin_vel: torch.Tensor) -> torch.Tensor:
         return heading_reward(self.direction, self.speed, root_lin_vel)
+
+    def errors(self, root_lin_vel: torch.Tensor) -> torch.Tensor:
+        return heading_errors(self.direction, self.speed, root_lin_vel)
 
 
 def make_task(cfg: TaskConfig, num_envs: int, device: torch.device) -> NoTask | HeadingTask:

@@ -15,10 +15,11 @@ from motionprior.sim.kinematics import pose_bodies
 
 
 def rollout_bodies(env: ImitationEnv, act, seconds: float
-                   ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float]:
+                   ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float, np.ndarray]:
     """Run every world once (its first episode, capped); returns per-world body positions
-    (T_i, bodies, 3), whether each fell, each world's reference (clip, start time), and the mean
-    task reward over the episodes' steps."""
+    (T_i, bodies, 3), whether each fell, each world's reference (clip, start time), the mean
+    task reward over the episodes' steps and the mean task errors (heading: speed, direction;
+    empty without a task)."""
     n = env.num_envs
     cap = int(round(seconds / env.dt))
     obs = env.reset()
@@ -28,11 +29,15 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float
     fell = np.zeros(n, dtype=bool)
     alive = np.ones(n, dtype=bool)
     reward_sum, reward_count = 0.0, 0
+    error_sum = np.zeros(0)
     with torch.no_grad():
         for t in range(cap):
             obs, task_r, term, trunc, info = env.step(act(obs))
             reward_sum += float(task_r.cpu().numpy()[alive].sum())
             reward_count += int(alive.sum())
+            if "task_errors" in info:
+                errs = info["task_errors"].cpu().numpy()[alive].sum(0)
+                error_sum = errs if error_sum.size == 0 else error_sum + errs
             if frames is None:
                 frames = np.zeros((cap, *info["body_pos"].shape))
             frames[t] = info["body_pos"]
@@ -43,7 +48,8 @@ def rollout_bodies(env: ImitationEnv, act, seconds: float
             if not alive.any():
                 break
     bodies = [frames[:length[i], i] for i in range(n)]
-    return bodies, fell, np.stack([clip0, time0], 1), reward_sum / max(reward_count, 1)
+    return (bodies, fell, np.stack([clip0, time0], 1), reward_sum / max(reward_count, 1),
+            error_sum / max(reward_count, 1))
 
 
 def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarray:
@@ -68,7 +74,7 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
     cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=False,
                   episode_s=seconds)
     env = ImitationEnv(cfg, library, seed=seed)
-    bodies, fell, starts, task_reward = rollout_bodies(env, act, seconds)
+    bodies, fell, starts, task_reward, task_errors = rollout_bodies(env, act, seconds)
     out: dict = {"episodes": episodes, "seconds_cap": seconds,
                  "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
                  "fall_rate": float(fell.mean())}
@@ -91,4 +97,6 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
         out[f"dtw_pose_error_m/{name}"] = float(np.mean(vals)) if vals else float("nan")
     if env.task.has_reward:
         out["task_reward"] = task_reward
+        out["heading_speed_error_mps"], out["heading_direction_error_rad"] = (
+            float(e) for e in task_errors)
     return out

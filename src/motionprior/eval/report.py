@@ -1,18 +1,55 @@
-"""Comparison report: table with 95% intervals over seeds, learning curves, results.json."""
+"""Comparison report: per-arm means with 95% intervals, each arm against `amp` (difference
+with its interval, exact permutation p, Hedges' g), samples to 0.05 m, learning curves over
+seeds and alpha of the adaptive arms; every number from the runs' committed artifacts."""
 
 from __future__ import annotations
 
 import json
 import math
+import statistics
 from pathlib import Path
 
-from motionprior.eval.stats import mean_ci95, permutation_p
+import numpy as np
 
-METRICS = (("dtw_pose_error_m", "DTW pose error (m)"), ("pose_error_m", "time-aligned (m)"),
-           ("fall_rate", "fall rate"), ("task_reward", "task reward"))
+from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
+
+LABELS = {"dtw_pose_error_m": "DTW vs training clip (m)",
+          "pose_error_m": "time-aligned (m)", "fall_rate": "fall rate",
+          "task_reward": "task reward", "heading_speed_error_mps": "speed error (m/s)",
+          "heading_direction_error_rad": "direction error (rad)"}
 RATES = {"fall_rate"}  # bounded in [0, 1]: their intervals are clipped to it
 NO_WALK = 0.5
 """An arm whose mean fall rate is at least this did not learn to walk at the budget."""
+THRESHOLD_M = 0.05
+
+
+def primary_key(references: tuple[str, ...]) -> str:
+    """DTW against the first extra reference (the study's walk), else the training clip."""
+    if not references:
+        return "dtw_pose_error_m"
+    p = Path(references[0])
+    name = (f"{p.parent.name}/" if p.parent.name else "") + p.stem
+    return f"dtw_pose_error_m/{name}"
+
+
+def metric_keys(results: list[dict], primary: str) -> list[tuple[str, str]]:
+    present = {k for r in results for k in r}
+    refs = sorted(k for k in present if k.startswith("dtw_pose_error_m/") and k != primary)
+    keys = [primary] + [k for k in ("dtw_pose_error_m", *refs) if k != primary]
+    keys += [k for k in ("pose_error_m", "fall_rate", "task_reward", "heading_speed_error_mps",
+                         "heading_direction_error_rad") if k in present]
+    return [(k, LABELS.get(k, "DTW vs " + k.split("/", 1)[-1] + " (m)")) for k in keys]
+
+
+def samples_to(run: Path, threshold: float = THRESHOLD_M) -> int | None:
+    """Samples at the first periodic evaluation with DTW <= threshold and no falls."""
+    log = run / "metrics.jsonl"
+    if not log.exists():
+        return None
+    for d in map(json.loads, log.read_text().splitlines()):
+        if d.get("eval/dtw_pose_error_m", math.inf) <= threshold and d.get("eval/fall_rate") == 0:
+            return int(d["samples"])
+    return None
 
 
 def _fmt(mean: float, half: float, rate: bool = False) -> str:
@@ -21,8 +58,7 @@ def _fmt(mean: float, half: float, rate: bool = False) -> str:
     if not math.isfinite(half):
         return f"{mean:.3f}"
     if rate:
-        lo, hi = max(0.0, mean - half), min(1.0, mean + half)
-        return f"{mean:.3f} [{lo:.3f}, {hi:.3f}]"
+        return f"{mean:.3f} [{max(0.0, mean - half):.3f}, {min(1.0, mean + half):.3f}]"
     return f"{mean:.3f} ± {half:.3f}"
 
 
@@ -30,93 +66,139 @@ def walks(entry: dict) -> bool:
     return "fall_rate" not in entry or entry["fall_rate"]["mean_ci95"][0] < NO_WALK
 
 
-def summarise(results: list[dict]) -> dict[str, dict]:
+def summarise(results: list[dict], primary: str = "dtw_pose_error_m") -> dict[str, dict]:
+    keys = [k for k, _ in metric_keys(results, primary)]
     out: dict[str, dict] = {}
     for variant in dict.fromkeys(r["variant"] for r in results):
         rows = [r for r in results if r["variant"] == variant]
-        entry: dict = {"seeds": len(rows),
-                       "samples": [r.get("samples") for r in rows],
-                       "wall_clock_s": [r.get("wall_clock_s") for r in rows]}
-        for key, _ in METRICS:
+        entry: dict = {"seeds": len(rows), "samples": [r.get("samples") for r in rows],
+                       "wall_clock_s": [r.get("wall_clock_s") for r in rows],
+                       "samples_to_0.05": [samples_to(Path(r["run"])) for r in rows]}
+        for key in keys:
             vals = [float(r[key]) for r in rows if key in r]
             if vals:
                 entry[key] = {"values": vals, "mean_ci95": mean_ci95(vals)}
         out[variant] = entry
-    base = out.get("amp", {}).get("dtw_pose_error_m")
+    base = out.get("amp", {}).get(primary)
     for variant, entry in out.items():
-        if variant != "amp" and base and "dtw_pose_error_m" in entry:
-            entry["p_vs_amp"] = permutation_p(entry["dtw_pose_error_m"]["values"],
-                                              base["values"])
+        if variant != "amp" and base and primary in entry:
+            a, b = entry[primary]["values"], base["values"]
+            entry["vs_amp"] = {"diff_ci95": welch_diff_ci95(a, b), "p": permutation_p(a, b),
+                               "hedges_g": hedges_g(a, b)}
     return out
 
 
-def _verdict(variant: str, entry: dict, base: dict | None) -> str:
-    flag = "" if walks(entry) else "**did not learn to walk at this budget** (fall rate ≥ 0.5); "
-    if variant == "amp" or base is None or "p_vs_amp" not in entry:
+def verdict(variant: str, entry: dict) -> str:
+    """One line on the arm against amp, from its numbers only."""
+    flag = "" if walks(entry) else "did not learn to walk at this budget (fall rate ≥ 0.5); "
+    if "vs_amp" not in entry:
         return flag.rstrip("; ")
-    m, bm = entry["dtw_pose_error_m"]["mean_ci95"][0], base["mean_ci95"][0]
-    better = "lower" if m < bm else "higher"
-    sig = "significant" if entry["p_vs_amp"] < 0.05 else "within noise"
-    return f"{flag}{better} than amp, {sig} (p = {entry['p_vs_amp']:.2f})"
+    v = entry["vs_amp"]
+    diff, half = v["diff_ci95"]
+    word = "lower" if diff < 0 else "higher"
+    interval = (f" (95% CI {diff - half:+.4f} to {diff + half:+.4f} m)"
+                if math.isfinite(half) else "")
+    real = v["p"] < 0.05 and math.isfinite(half) and abs(diff) > half
+    return (f"{flag}{abs(diff):.4f} m {word} than amp{interval}, p = {v['p']:.3f}, "
+            f"g = {v['hedges_g']:+.2f}: "
+            + ("a real difference at this budget" if real else "not distinguishable from amp"))
 
 
-def _plot(results: list[dict], path: Path) -> None:
+def _curves(results: list[dict], key: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per arm, the periodic `key` on the sample grid every seed reached: (samples, (S, n))."""
+    out = {}
+    for variant in dict.fromkeys(r["variant"] for r in results):
+        series = []
+        for r in (r for r in results if r["variant"] == variant):
+            log = Path(r["run"]) / "metrics.jsonl"
+            if log.exists():
+                pts = {d["samples"]: d[key] for d in map(json.loads, log.open()) if key in d}
+                series.append(pts)
+        if not series:
+            continue
+        grid = sorted(set.intersection(*(set(s) for s in series)))
+        if grid:
+            out[variant] = (np.array(grid), np.array([[s[x] for x in grid] for s in series]))
+    return out
+
+
+def _plot(curves: dict, ylabel: str, path: Path) -> bool:
+    if not curves:
+        return False
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    colours: dict[str, str] = {}
-    for r in results:
-        log = Path(r["run"]) / "metrics.jsonl"
-        if not log.exists():
-            continue
-        pts = [(d["samples"], d["eval/dtw_pose_error_m"]) for d in map(json.loads, log.open())
-               if "eval/dtw_pose_error_m" in d]
-        if not pts:
-            continue
-        xs, ys = zip(*pts, strict=True)
-        colour = colours.setdefault(r["variant"], f"C{len(colours)}")
-        label = r["variant"] if r["seed"] == 0 else None
-        ax.plot(xs, ys, color=colour, alpha=0.8, label=label)
+    for i, (variant, (x, ys)) in enumerate(curves.items()):
+        ax.plot(x, ys.mean(0), color=f"C{i}", label=f"{variant} ({len(ys)} seeds)")
+        ax.fill_between(x, ys.min(0), ys.max(0), color=f"C{i}", alpha=0.2)
     ax.set_xlabel("samples")
-    ax.set_ylabel("DTW pose error (m), periodic eval")
-    ax.legend()
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return True
 
 
-def write_report(args, results: list[dict]) -> None:
+def _setup(results: list[dict]) -> list[str]:
+    commits, cores = {}, set()
+    for r in results:
+        for seg in (r.get("provenance") or {}).get("segments") or []:
+            commits[str(seg.get("commit"))[:7] + (" (dirty)" if seg.get("dirty") else "")] = 1
+            cores.add(seg.get("host_cores"))
+    return [f"Commits of the runs: {', '.join(commits) or 'not recorded'}; host cores: "
+            f"{', '.join(str(c) for c in sorted(cores, key=str)) or 'not recorded'}."]
+
+
+def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> None:
     out: Path = args.out
-    summary = summarise(results)
+    references = tuple(getattr(args, "reference", ()) or ())
+    primary = primary_key(references)
+    summary = summarise(results, primary)
     (out / "results.json").write_text(json.dumps({"runs": results, "summary": summary},
                                                  indent=2, default=str))
-    _plot(results, out / "learning_curves.png")
-    base = summary.get("amp", {}).get("dtw_pose_error_m")
-    lines = [f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
-             f"{', dataset ' + args.dataset if args.dataset else ''})", "",
-             f"Budget per run: {args.budget}; {args.seeds} seed(s); evaluation: "
-             f"{args.episodes} episodes, {args.seconds:g} s cap, deterministic policy.", "",
-             "| variant | seeds | " + " | ".join(n for _, n in METRICS)
-             + " | samples / run | wall-clock / run (min) | vs amp |",
-             "|" + " --- |" * (len(METRICS) + 5)]
+    keys = metric_keys(results, primary)
+    title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
+    lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
+             "Question: can walking pose error be reduced by custom training data or by "
+             "changes to AMP (Adaptive, Hierarchical)?", "",
+             f"Budget per run: {args.budget}; {args.seeds} seed(s); final checkpoint (last.pt) "
+             f"evaluated on {args.episodes} episodes, {args.seconds:g} s cap, deterministic "
+             f"policy, evaluation seed 1234. Primary metric: {dict(keys)[primary]}.",
+             *_setup(results), ""]
+    if remaining:
+        lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
+                  f"{', '.join(remaining)}.", ""]
+    lines += ["| arm | seeds | " + " | ".join(n for _, n in keys) + " | samples / run |",
+              "|" + " --- |" * (len(keys) + 3)]
     for variant, e in summary.items():
-        cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–"
-                 for k, _ in METRICS]
+        cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–" for k, _ in keys]
         samples = [s for s in e["samples"] if s is not None]
-        walls = [w / 60 for w in e["wall_clock_s"] if w is not None and math.isfinite(w)]
         lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells)
-                     + f" | {int(sum(samples) / max(len(samples), 1)):,} | "
-                     + (f"{sum(walls) / len(walls):.1f}" if walls else "–")
-                     + f" | {_verdict(variant, e, base)} |")
-    lines += ["", "Values are mean ± half-width of the 95% Student-t interval over seeds; for "
-              "the fall rate, mean [interval clipped to 0-1]. Pose errors of an arm that did "
-              "not learn to walk are errors of short episodes that end in falls. "
-              "'vs amp' uses an exact two-sided permutation test on the per-seed DTW pose "
-              "errors; with 2-3 seeds per arm the smallest reachable p is 0.1-0.33, so no "
-              "difference can be significant at 0.05 and such differences are reported as "
-              "within noise.", "", "![learning curves](learning_curves.png)", ""]
+                     + f" | {int(sum(samples) / max(len(samples), 1)):,} |")
+    lines += ["", "Mean ± half-width of the 95% Student-t interval over seeds (fall rate: "
+              "[interval clipped to 0-1]).", "", "| arm | against amp (primary metric) | "
+              "samples to 0.05 m (periodic, median; reached) |", "| --- | --- | --- |"]
+    for variant, e in summary.items():
+        hits = [s for s in e["samples_to_0.05"] if s is not None]
+        reach = (f"{statistics.median(hits) / 1e6:.1f}M; {len(hits)}/{e['seeds']}" if hits
+                 else f"–; 0/{e['seeds']}")
+        lines.append(f"| {variant} | {verdict(variant, e) or '(the baseline)'} | {reach} |")
+    lines += ["", "Against amp: difference of means with its 95% Welch interval, an exact "
+              "two-sided permutation p over all relabellings of the per-seed values (with 3 "
+              "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
+              "needs p < 0.05 and an interval that excludes 0.", ""]
+    answer = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
+    if answer:
+        lines += ["## Answer (generated from the table)", "", *answer, ""]
+    if _plot(_curves(results, "eval/dtw_pose_error_m"), "periodic DTW pose error (m)",
+             out / "learning_curves.png"):
+        lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
+    alpha = {v: c for v, c in _curves(results, "weighting/alpha").items() if "adaptive" in v}
+    if _plot(alpha, "alpha", out / "alpha.png"):
+        lines += ["![alpha of the adaptive arms](alpha.png)", ""]
     (out / "report.md").write_text("\n".join(lines))

@@ -46,3 +46,31 @@ def permutation_p(a: list[float], b: list[float]) -> float:
         count += diff >= observed - 1e-12
         total += 1
     return count / total
+
+
+def welch_diff_ci95(a: list[float], b: list[float]) -> tuple[float, float]:
+    """mean(a) - mean(b) and the half-width of its 95% Welch interval (unequal variances,
+    Welch-Satterthwaite degrees of freedom); nan half-width with fewer than 2 values a side."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    diff = float(x.mean() - y.mean())
+    if len(x) < 2 or len(y) < 2:
+        return diff, float("nan")
+    va, vb = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
+    se2 = va + vb
+    if se2 == 0:
+        return diff, 0.0
+    df = se2**2 / (va**2 / (len(x) - 1) + vb**2 / (len(y) - 1))
+    return diff, float(t_critical(max(1, int(df))) * math.sqrt(se2))
+
+
+def hedges_g(a: list[float], b: list[float]) -> float:
+    """Standardised mean difference (a - b) / pooled sd, small-sample corrected (Hedges' g);
+    nan when it is undefined (fewer than 2 values a side, or no spread)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    n, m = len(x), len(y)
+    if n < 2 or m < 2:
+        return float("nan")
+    pooled = math.sqrt(((n - 1) * x.var(ddof=1) + (m - 1) * y.var(ddof=1)) / (n + m - 2))
+    if pooled == 0:
+        return float("nan")
+    return float((x.mean() - y.mean()) / pooled * (1 - 3 / (4 * (n + m) - 9)))
