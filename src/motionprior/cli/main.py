@@ -20,6 +20,11 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
         return data_cmd.main(argv)
 
+    def export(argv: list[str]) -> int:
+        from motionprior.cli import onnx_cmd
+
+        return onnx_cmd.main(argv)
+
     def pose_error(argv: list[str]) -> int:
         from motionprior.cli import motion_cmd
 
@@ -77,6 +82,7 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
         "pose-error": ("pose error between two motions (time-aligned or DTW)", pose_error),
         "train": ("train a policy (PPO + AMP / tracking)", train),
         "eval": ("evaluate a trained policy", evaluate),
+        "export": ("a trained policy's actor as ONNX (inference without torch)", export),
         "compare": ("train and evaluate variants x seeds under one budget; report", compare),
         "bench": ("benchmarks: env, train", bench),
         "view": ("play a clip in MuJoCo's interactive viewer", view),
