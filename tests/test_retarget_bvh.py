@@ -195,3 +195,14 @@ def test_cli_convert_of_a_bad_bvh_writes_nothing(tmp_path, capsys, text, words):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {bad}: ") and words in err[0]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.bvh"]
+
+
+def test_motion_list_shows_captures_from_their_headers(walk, tmp_path, capsys):
+    src = BH.to_bvh(walk.root_pos, walk.root_quat, walk.joint_pos, 30.0)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "cap.bvh").write_text(format_bvh(cmu_named(src)))
+    (tmp_path / "bad.bvh").write_text("HIERARCHY\n")
+    assert main(["motion", "list", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "sub/cap" in out and f"{walk.num_frames}" in out and "30.00" in out
+    assert "bad: line 1: file ends where 'ROOT' was expected" in out

@@ -24,7 +24,8 @@ class ListArgs:
     """List clips: the built-in ones, or every clip file under FOLDER."""
 
     folder: Annotated[tyro.conf.Positional[Path | None], tyro.conf.arg(metavar="[FOLDER]")] = None
-    """Folder to search recursively for .txt/.npy/.npz clips (default: the built-in clips)."""
+    """Folder to search recursively for .txt/.npy/.npz clips and .bvh captures (default: the
+    built-in clips)."""
 
 
 @dataclass(frozen=True)

@@ -105,9 +105,19 @@ def list_clips(folder: str | Path | None = None) -> list[ClipEntry]:
             raise MotionFileError(root, "not a folder")
         files = [(str(p.relative_to(root).with_suffix("")), p)
                  for p in sorted(root.rglob("*")) if p.suffix.lower() in EXTENSIONS]
+    if folder is not None:  # captures: listed from their headers (loading retargets them)
+        files += [(str(p.relative_to(root).with_suffix("")), p) for p in sorted(root.rglob("*"))
+                  if p.suffix.lower() == ".bvh"]
     out = []
     for name, path in files:
         try:
+            if path.suffix.lower() == ".bvh":
+                from motionprior.motion.bvh import load_bvh
+
+                b = load_bvh(path)
+                out.append(ClipEntry(name, path, b.num_frames, 1.0 / b.frame_time,
+                                     (b.num_frames - 1) * b.frame_time, False))
+                continue
             m = load_motion(path)
         except MotionFileError as e:
             out.append(ClipEntry(name, path, error=e.problem))

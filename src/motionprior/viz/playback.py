@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from motionprior.motion.errors import MotionFileError
-from motionprior.motion.io import list_clips, load_motion
+from motionprior.motion.io import list_clips
 from motionprior.motion.library import MotionLibrary, read_manifest
 from motionprior.motion.motion import Motion, interpolate
 
@@ -56,7 +56,7 @@ def load_clips(target: str | Path) -> dict[str, Motion]:
     if p.suffix.lower() in (".yaml", ".yml"):
         pairs = [(Path(f).stem, load_clip(f)[0]) for f, _ in read_manifest(p)]
     elif p.is_dir():
-        pairs = [(e.name, load_motion(e.path)) for e in list_clips(p) if e.error is None]
+        pairs = [(e.name, load_clip(e.path)[0]) for e in list_clips(p) if e.error is None]
         if not pairs:
             raise MotionFileError(p, "no readable clip in this folder")
     else:
