@@ -122,9 +122,9 @@ def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
     raw, bodies = _raw(library, times)
     yaw, shift = torch.tensor([0.4, -0.3, 0.2]), torch.tensor([[0.5, -0.2], [1.0, 1.0],
                                                                [-1.0, 0.3]])
-    sim, _ = anchor(raw, bodies, yaw, shift)  # the character: turned and displaced
+    sim = anchor(raw, yaw, shift)  # the character: turned and displaced
     assert list(tracker.reanchor(sim, raw, clips, times)) == [0]
-    ref, _ = tracker.anchored(raw, bodies)
+    ref = tracker.anchored(raw)
     torch.testing.assert_close(ref.root_pos[0, :2], sim.root_pos[0, :2], atol=1e-5, rtol=0)
     torch.testing.assert_close(R.heading(ref.root_quat[0]), R.heading(sim.root_quat[0]))
     torch.testing.assert_close(ref.key_pos[0], sim.key_pos[0], atol=1e-5, rtol=0)
@@ -133,7 +133,7 @@ def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
     state = tracker.state_dict()
     other = ReferenceTracker(library, 3, torch.device("cpu"))
     other.load_state_dict(state)
-    torch.testing.assert_close(other.anchored(raw, bodies)[0].root_pos, ref.root_pos)
+    torch.testing.assert_close(other.anchored(raw).root_pos, ref.root_pos)
 
 
 def test_reanchoring_keeps_a_drifting_character_near_its_reference(library):
@@ -149,8 +149,8 @@ def test_reanchoring_keeps_a_drifting_character_near_its_reference(library):
     for t in times:
         raw, bodies = _raw(library, np.array([t]))
         k = torch.tensor([t / dur], dtype=torch.float32)
-        sim, _ = anchor(raw, bodies, 0.0 * k, torch.cat([-0.02 * k, 0.01 * k])[None])
-        ref, _ = tracker.anchored(raw, bodies)
+        sim = anchor(raw, 0.0 * k, torch.cat([-0.02 * k, 0.01 * k])[None])
+        ref = tracker.anchored(raw)
         gaps.append(float((sim.root_pos - ref.root_pos)[0, :2].norm()))
         fixed_gaps.append(float((sim.root_pos - raw.root_pos)[0, :2].norm()))
         tracker.reanchor(sim, raw, clips, np.array([t]))
@@ -202,7 +202,7 @@ def test_observation_after_a_cycle_boundary_uses_the_new_anchor(library):
         assert not (term.any() or trunc.any())
     assert env.tracker.cycle[0] == 1 and float(env.tracker.shift.abs().sum()) > 0
     raw, bodies = _raw(library, env.reference_time() + env.dt)
-    ref, _ = env.tracker.anchored(raw, bodies)
+    ref = env.tracker.anchored(raw)
     torch.testing.assert_close(obs[:, 83:83 + 49], relative_frame(env.sim_state(), ref))
 
 

@@ -125,13 +125,15 @@ class ImitationEnv:
     def _raw_reference(self, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
         """Every world's reference state and (N, 15, 3) body positions at `times`, before
         anchoring."""
-        return self._raw_reference_at(self.ref_clip, times)
-
-    def _raw_reference_at(self, clips: np.ndarray, times: np.ndarray
-                          ) -> tuple[F.KinState, torch.Tensor]:
-        s = reference_state(self.library, clips, times)
+        s = reference_state(self.library, self.ref_clip, times)
         body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
         return F.KinState.from_motion_state(s, self.device), body
+
+    def _com(self, bodies: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """Centres of mass of (N, 15, 3) body positions (float32, on the env's device)."""
+        if isinstance(bodies, np.ndarray):  # a copy: the backend's arrays are read-only views
+            bodies = torch.from_numpy(bodies.astype(np.float32))
+        return centre_of_mass(bodies.to(self.device, torch.float32), self._masses)
 
     def _observation(self, state: F.KinState) -> torch.Tensor:
         parts = [F.amp_features(state), self.task.observation(state.root_quat)]
@@ -139,7 +141,7 @@ class ImitationEnv:
             now = self.reference_time()
             parts.append(phase_features(self.library, self.ref_clip, now, self.device))
             for i in range(1, self.cfg.track_frames + 1):
-                ref, _ = self.tracker.anchored(*self._raw_reference(now + i * self.dt))
+                ref = self.tracker.anchored(self._raw_reference(now + i * self.dt)[0])
                 parts.append(relative_frame(state, ref))
         return torch.cat(parts, dim=-1)
 
@@ -160,7 +162,8 @@ class ImitationEnv:
         self.ref_clip[ids], self.ref_time0[ids] = clips, times
         self.tracker.reset(ids, clips, times)
         rsi = torch.rand(len(ids), generator=g).numpy() < self.cfg.rsi_prob
-        s = lib.state(clips, times)
+        # tracking needs the reference's body positions too (its centre of mass)
+        s = reference_state(lib, clips, times) if self.cfg.tracking else lib.state(clips, times)
         qpos = np.tile(self._default_qpos, (len(ids), 1))
         qvel = np.zeros((len(ids), self.model.nv))
         # default-pose worlds start at the reference's ground position, facing its heading
@@ -187,10 +190,8 @@ class ImitationEnv:
                 -1, k - 1, self.layout.dim)
         self.history[tid] = hist
         if self.cfg.tracking:
-            bodies = torch.from_numpy(self.backend.state().xpos[ids].astype(np.float32))
-            self.tracker.start_com(ids, centre_of_mass(bodies.to(self.device), self._masses),
-                                   centre_of_mass(self._raw_reference_at(clips, times)[1],
-                                                  self._masses))
+            self.tracker.start_com(ids, self._com(self.backend.state().xpos[ids]),
+                                   self._com(s["body_pos"]))
 
     def state_dict(self) -> dict[str, object]:
         task = {k: v.clone() for k, v in vars(self.task).items() if isinstance(v, torch.Tensor)}
@@ -242,12 +243,10 @@ class ImitationEnv:
         self.history = torch.cat([self.history[:, 1:], vec[:, None, :]], dim=1)
         window = self.history.clone()
         reward = self.task.reward(state.root_lin_vel)
-        if self.task.has_reward:  # for evaluation; the same targets as the reward's
-            info_task = self.task.errors(state.root_lin_vel)
         info: dict[str, object] = {"window": window, "valid": ~bad,
                                    "body_pos": raw.xpos.copy()}
-        if self.task.has_reward:
-            info["task_errors"] = info_task
+        if self.task.has_reward:  # for evaluation; the same targets as the reward's
+            info["task_errors"] = self.task.errors(state.root_lin_vel)
         height = state.root_pos[:, 2]
         fell = height < self.cfg.termination_height
         if self.cfg.early_termination:
@@ -256,11 +255,9 @@ class ImitationEnv:
         if self.cfg.tracking:
             now = self.reference_time()
             raw_ref, raw_bodies = self._raw_reference(now)
-            ref, _ = self.tracker.anchored(raw_ref, raw_bodies)
-            bodies = torch.from_numpy(raw.xpos.astype(np.float32)).to(self.device)
+            ref = self.tracker.anchored(raw_ref)
             com_vel, ref_com_vel = self.tracker.com_velocities(
-                centre_of_mass(bodies, self._masses), centre_of_mass(raw_bodies, self._masses),
-                self.dt)
+                self._com(raw.xpos), self._com(raw_bodies), self.dt)
             info["tracking_reward"] = tracking_reward(state, ref, com_vel, ref_com_vel)
             if self.cfg.track_termination_m > 0:
                 gap = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1)

@@ -20,20 +20,18 @@ from motionprior.env import rotations as R
 from motionprior.motion.library import MotionLibrary
 
 
-def anchor(state: F.KinState, bodies: torch.Tensor, yaw: torch.Tensor, shift: torch.Tensor
-           ) -> tuple[F.KinState, torch.Tensor]:
-    """`state` and its (N, B, 3) body positions rotated by `yaw` (N,) about the vertical
-    through the origin, then moved by `shift` (N, 2) on the ground."""
+def anchor(state: F.KinState, yaw: torch.Tensor, shift: torch.Tensor) -> F.KinState:
+    """`state` rotated by `yaw` (N,) about the vertical through the origin, then moved by
+    `shift` (N, 2) on the ground."""
     q = R.yaw_quat(yaw)
     off = torch.cat([shift, torch.zeros_like(shift[:, :1])], dim=-1)
 
     def pos(p: torch.Tensor) -> torch.Tensor:  # (N, K, 3)
         return R.quat_rotate(q[:, None].expand(-1, p.shape[1], -1), p) + off[:, None]
 
-    moved = F.KinState(pos(state.root_pos[:, None])[:, 0], R.quat_mul(q, state.root_quat),
-                       R.quat_rotate(q, state.root_lin_vel), R.quat_rotate(q, state.root_ang_vel),
-                       state.joint_pos, state.joint_vel, pos(state.key_pos))
-    return moved, pos(bodies)
+    return F.KinState(pos(state.root_pos[:, None])[:, 0], R.quat_mul(q, state.root_quat),
+                      R.quat_rotate(q, state.root_lin_vel), R.quat_rotate(q, state.root_ang_vel),
+                      state.joint_pos, state.joint_vel, pos(state.key_pos))
 
 
 def relative_frame(sim: F.KinState, ref: F.KinState) -> torch.Tensor:
@@ -57,7 +55,7 @@ def frame_dim(layout: F.StateLayout = F.LAYOUT) -> int:
 class ReferenceTracker:
     """Per-world anchors (yaw, ground shift) and cycle counters of the tracked reference.
 
-    `reference(clips, times, state_fn)` gives the anchored reference state and body positions;
+    `anchored(raw)` gives the anchored reference states;
     `reanchor` moves the anchors of worlds whose looping clip began a new cycle."""
 
     def __init__(self, library: MotionLibrary, num_envs: int, device: torch.device):
@@ -96,11 +94,10 @@ class ReferenceTracker:
         self.prev_com, self.prev_ref_com = com.clone(), raw_ref_com.clone()
         return vel, ref_vel
 
-    def anchored(self, raw: F.KinState, bodies: torch.Tensor, ids: np.ndarray | None = None
-                 ) -> tuple[F.KinState, torch.Tensor]:
+    def anchored(self, raw: F.KinState, ids: np.ndarray | None = None) -> F.KinState:
         """`raw` reference states (of all worlds, or of worlds `ids`) under their anchors."""
         sel = slice(None) if ids is None else torch.as_tensor(ids, device=self.device)
-        return anchor(raw, bodies, self.yaw[sel], self.shift[sel])
+        return anchor(raw, self.yaw[sel], self.shift[sel])
 
     def reanchor(self, sim: F.KinState, raw: F.KinState, clips: np.ndarray,
                  times: np.ndarray) -> np.ndarray:
