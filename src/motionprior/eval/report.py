@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from motionprior.eval.policy_eval import reference_name
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
 
 LABELS = {"dtw_pose_error_m": "DTW vs training clip (m)",
@@ -25,11 +26,8 @@ THRESHOLD_M = 0.05
 
 def primary_key(references: tuple[str, ...]) -> str:
     """DTW against the first extra reference (the study's walk), else the training clip."""
-    if not references:
-        return "dtw_pose_error_m"
-    p = Path(references[0])
-    name = (f"{p.parent.name}/" if p.parent.name else "") + p.stem
-    return f"dtw_pose_error_m/{name}"
+    return f"dtw_pose_error_m/{reference_name(references[0])}" if references \
+        else "dtw_pose_error_m"
 
 
 def metric_keys(results: list[dict], primary: str) -> list[tuple[str, str]]:

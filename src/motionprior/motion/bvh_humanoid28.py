@@ -25,8 +25,9 @@ M = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # z up -> y up
 _Q_M = np.array([np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0])  # M as a quaternion
 ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 BALL_CHANNELS = ("Xrotation", "Zrotation", "Yrotation")
-BALL_SIGNS = np.array([1.0, -1.0, 1.0])  # channel value = sign * hinge angle (x, y, z)
 HINGE_CHANNELS = ("Zrotation",)
+# channel value = sign * hinge angle: a ball joint's (x, y, z) hinges, a knee's or elbow's one
+CHANNEL_SIGNS = {"ball": np.array([1.0, -1.0, 1.0]), "hinge": np.array([1.0])}
 # End Sites of the leaves (body frame, metres): the top of the head, the hands' and toes' tips
 END_SITES = {"head": (0.0, 0.0, 0.28), "right_hand": (0.0, 0.0, -0.06),
              "left_hand": (0.0, 0.0, -0.06), "right_foot": (0.13, 0.0, -0.05),
@@ -56,23 +57,12 @@ def to_bvh(root_pos: np.ndarray, root_quat: np.ndarray, joint_pos: np.ndarray, f
                    Q.quat_conjugate(np.broadcast_to(_Q_M, root_quat.shape)))
     root_rot = np.unwrap(Q.euler_xyz_from_quat(q), axis=0)
     cols = [root_pos @ M.T * UNIT_SCALE[unit], np.rad2deg(root_rot)]
-    for body, dofs in zip((b for b in H.BODIES if b.joint_type in ("ball", "hinge", "fixed")),
-                          _dof_slices_with_fixed(), strict=True):
-        if body.joint_type == "ball":
-            cols.append(np.rad2deg(joint_pos[:, dofs] * BALL_SIGNS))
-        elif body.joint_type == "hinge":
-            cols.append(np.rad2deg(joint_pos[:, dofs]))
+    dofs = H.dof_slices()
+    for body in H.BODIES[1:]:
+        if body.joint_type in CHANNEL_SIGNS:  # welded bodies have no channels
+            cols.append(np.rad2deg(joint_pos[:, dofs[body.joint]]
+                                   * CHANNEL_SIGNS[body.joint_type]))
     return Bvh(skeleton(unit), 1.0 / fps, np.concatenate(cols, axis=1))
-
-
-def _dof_slices_with_fixed() -> list[slice]:
-    """Per non-root body in BODIES order, its slice of the 28 hinges (empty if welded)."""
-    out, i = [], 0
-    for b in H.BODIES[1:]:
-        n = {"ball": 3, "hinge": 1}.get(b.joint_type, 0)
-        out.append(slice(i, i + n))
-        i += n
-    return out
 
 
 def is_humanoid28(bvh: Bvh) -> bool:
@@ -100,11 +90,10 @@ def from_bvh(bvh: Bvh, path: str | Path) -> Motion:
                            np.broadcast_to(_Q_M, q.shape))
     root_quat *= np.where(root_quat[:, :1] < 0, -1.0, 1.0)
     joint_pos = np.zeros((bvh.num_frames, H.NUM_DOF))
-    for body, dofs, sl in zip(H.BODIES[1:], _dof_slices_with_fixed(), bvh.channel_slices()[1:],
-                              strict=True):
-        if body.joint_type == "ball":
-            joint_pos[:, dofs] = np.deg2rad(v[:, sl]) * BALL_SIGNS
-        elif body.joint_type == "hinge":
-            joint_pos[:, dofs] = np.deg2rad(v[:, sl])
+    dofs = H.dof_slices()
+    for body, sl in zip(H.BODIES[1:], bvh.channel_slices()[1:], strict=True):
+        if body.joint_type in CHANNEL_SIGNS:
+            joint_pos[:, dofs[body.joint]] = (np.deg2rad(v[:, sl])
+                                              * CHANNEL_SIGNS[body.joint_type])
     return Motion(Path(path).stem, str(path), 1.0 / bvh.frame_time, False, root_pos,
                   root_quat, joint_pos)

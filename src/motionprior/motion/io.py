@@ -103,11 +103,9 @@ def list_clips(folder: str | Path | None = None) -> list[ClipEntry]:
         root = Path(folder)
         if not root.is_dir():
             raise MotionFileError(root, "not a folder")
+        # BVH captures are listed from their headers (loading them retargets them)
         files = [(str(p.relative_to(root).with_suffix("")), p)
-                 for p in sorted(root.rglob("*")) if p.suffix.lower() in EXTENSIONS]
-    if folder is not None:  # captures: listed from their headers (loading retargets them)
-        files += [(str(p.relative_to(root).with_suffix("")), p) for p in sorted(root.rglob("*"))
-                  if p.suffix.lower() == ".bvh"]
+                 for p in sorted(root.rglob("*")) if p.suffix.lower() in (*EXTENSIONS, ".bvh")]
     out = []
     for name, path in files:
         try:

@@ -140,7 +140,7 @@ def solve(targets: np.ndarray, orientations: dict[str, np.ndarray] | None = None
 
 
 def qpos_parts(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(T, nq) -> root position, root quaternion (unit, w >= 0 continuous), hinge angles."""
+    """(T, nq) -> root position, root quaternion (renormalised), hinge angles."""
     root_pos, quat, joints = split_qpos(qpos)
     quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
     return root_pos, quat, joints

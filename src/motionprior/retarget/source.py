@@ -58,10 +58,17 @@ class RetargetReport:
     dropped_first_frame: bool  # a calibration pose before the capture (`drop_rest_frame`)
 
 
+_KEY = {n: j for j, n in enumerate(KEY_NAMES)}
+
+
 def leg_length(keys: np.ndarray) -> float:
     """Mean hip-to-ankle length (thigh + shin) of (K, 3) key points of one frame."""
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    return float(2 * np.mean([np.linalg.norm(keys[i[a]] - keys[i[b]]) for a, b in LEG]))
+    return float(2 * np.mean([np.linalg.norm(keys[_KEY[a]] - keys[_KEY[b]]) for a, b in LEG]))
+
+
+def head_rise(keys: np.ndarray) -> np.ndarray:
+    """(3,) from the ankles' midpoint to the head, of (K, 3) key points of one frame."""
+    return keys[_KEY["head"]] - 0.5 * (keys[_KEY["right_ankle"]] + keys[_KEY["left_ankle"]])
 
 
 def detect_unit(leg_units: float, path: str | Path) -> tuple[str, float]:
@@ -76,8 +83,7 @@ def detect_unit(leg_units: float, path: str | Path) -> tuple[str, float]:
 
 def detect_up(keys: np.ndarray, path: str | Path) -> int:
     """The axis (0, 1, 2) along which the head stands above the ankles in frame 0."""
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    rise = keys[i["head"]] - 0.5 * (keys[i["right_ankle"]] + keys[i["left_ankle"]])
+    rise = head_rise(keys)
     axis = int(np.argmax(np.abs(rise)))
     if rise[axis] <= 0 or np.abs(rise[axis]) < 2 * np.sort(np.abs(rise))[-2]:
         raise MotionFileError(path, f"cannot tell the up axis: head minus ankles in the first "
@@ -98,9 +104,8 @@ def rest_axes(src: SourceMotion, smap: SourceMap) -> np.ndarray:
     these are also the directions of humanoid28's body axes (x forward, y left, z up) in each
     source joint."""
     keys = smap.key_positions(src.names, src.rest[None])[0]
-    i = {n: j for j, n in enumerate(KEY_NAMES)}
-    up = keys[i["head"]] - 0.5 * (keys[i["right_ankle"]] + keys[i["left_ankle"]])
-    left = keys[i["left_hip"]] - keys[i["right_hip"]]
+    up = head_rise(keys)
+    left = keys[_KEY["left_hip"]] - keys[_KEY["right_hip"]]
     up /= np.linalg.norm(up)
     left -= up * (left @ up)
     left /= np.linalg.norm(left)
@@ -118,7 +123,7 @@ def source_map(names: tuple[str, ...], path: str | Path) -> SourceMap:
 
 
 def source_targets(src: SourceMotion, path: str | Path, scale: float | None = None
-            ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, object]]:
+                   ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, object]]:
     """(T, K, 3) key points in metres, z up, scaled to humanoid28's leg; (T, 3, 3) world
     orientations of the bodies that copy a source joint's; and how (units, axes, scale)."""
     smap = source_map(src.names, path)
@@ -130,10 +135,11 @@ def source_targets(src: SourceMotion, path: str | Path, scale: float | None = No
         if not (np.isfinite(scale) and scale > 0):
             raise MotionFileError(path, f"--scale must be a positive number, got {scale}")
         unit, per_unit = "given", float(scale)
-    up = z_up_rotation(detect_up(keys[0], path))
+    up_axis = detect_up(keys[0], path)
+    up = z_up_rotation(up_axis)
     source_leg = leg_units * per_unit
     info = {"source_skeleton": smap.name, "unit": unit, "metres_per_unit": per_unit,
-            "up_axis": "xyz"[detect_up(keys[0], path)], "source_leg_m": source_leg,
+            "up_axis": "xyz"[up_axis], "source_leg_m": source_leg,
             "leg_scale": TARGET_LEG_M / source_leg}
     axes = rest_axes(src, smap)
     index = {n: j for j, n in enumerate(src.names)}

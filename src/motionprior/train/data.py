@@ -6,14 +6,8 @@ from __future__ import annotations
 from motionprior.motion.dataset import is_dataset, load_dataset
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.library import MotionLibrary, read_manifest
-from motionprior.motion.motion import Motion
 from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
-
-
-def load_motion(name_or_path: str) -> Motion:
-    """Any clip, captures (BVH) retargeted onto humanoid28 with the detected unit."""
-    return load_clip(name_or_path)[0]
 
 
 def build_library(motion: str) -> MotionLibrary:
@@ -29,12 +23,12 @@ def build_library(motion: str) -> MotionLibrary:
         except ValueError as e:
             raise MotionFileError(motion, str(e)) from None
     if not motion.endswith((".yaml", ".yml")):
-        return MotionLibrary([with_kinematics(load_motion(motion))])
+        return MotionLibrary([with_kinematics(load_clip(motion)[0])])
     items = read_manifest(motion)
     clips = []
     for i, (f, _) in enumerate(items):
         try:
-            clips.append(with_kinematics(load_motion(f)))
+            clips.append(with_kinematics(load_clip(f)[0]))
         except MotionFileError as e:
             raise MotionFileError(motion, f"motions[{i}]: {e}") from None
     try:

@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from motionprior.env.imitation import ImitationEnv
-from motionprior.eval.policy_eval import evaluate
+from motionprior.eval.policy_eval import evaluate, reference_name
 from motionprior.motion.io import load_motion
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
@@ -40,9 +40,7 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
     probe = ImitationEnv(replace(env_cfg, num_envs=1), library)
     policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
-    # keyed by folder/stem: the IsaacGymEnvs and ProtoMotions walks share a file name
-    refs = {(f"{Path(r).parent.name}/" if Path(r).parent.name else "") + Path(r).stem:
-            with_kinematics(load_motion(r)) for r in references}
+    refs = {reference_name(r): with_kinematics(load_motion(r)) for r in references}
     result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs, seed)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),
               "iteration": int(trainer_state["iteration"]), "eval_seed": seed,
