@@ -126,8 +126,14 @@ def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
     assert list(tracker.reanchor(sim, raw, clips, times)) == [0]
     ref = tracker.anchored(raw)
     torch.testing.assert_close(ref.root_pos[0, :2], sim.root_pos[0, :2], atol=1e-5, rtol=0)
-    torch.testing.assert_close(R.heading(ref.root_quat[0]), R.heading(sim.root_quat[0]))
-    torch.testing.assert_close(ref.key_pos[0], sim.key_pos[0], atol=1e-5, rtol=0)
+    # the heading is not synchronised (DeepMimic's sync_char_root_rot false): the reference
+    # keeps the clip's, so a character that turned is 0.4 rad off it
+    torch.testing.assert_close(R.heading(ref.root_quat[0]), R.heading(raw.root_quat[0]))
+    torch.testing.assert_close(R.heading(sim.root_quat[0]) - R.heading(ref.root_quat[0]),
+                               torch.tensor(0.4))
+    # only a ground shift: root-relative key bodies are the clip's
+    torch.testing.assert_close(ref.key_pos[0] - ref.root_pos[0],
+                               raw.key_pos[0] - raw.root_pos[0], atol=1e-5, rtol=0)
     torch.testing.assert_close(ref.root_pos[1:], raw.root_pos[1:])  # others keep identity
     assert len(tracker.reanchor(sim, raw, clips, times)) == 0  # once per cycle
     state = tracker.state_dict()

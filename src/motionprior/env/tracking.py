@@ -5,9 +5,12 @@ it (the phase and the next reference frames in the character's heading frame).
 Re-anchoring: a looping clip's root moves on by its cycle offset every cycle, so a reference
 left in the world frame drifts away from a character that lags or turns slightly, and the
 root-dependent terms (centre of mass, end effectors) lose their signal after a few cycles. At
-every cycle boundary the reference is rotated about the vertical and shifted on the ground so
-that its root's heading and ground position are the character's (DeepMimic's kinematic
-character does the same at each new cycle).
+every cycle boundary the reference is shifted on the ground so that its root's ground position
+is the character's. Its heading is left alone, as in DeepMimic's humanoid walk
+(`sync_char_root_pos true`, `sync_char_root_rot false`): turning the reference to the
+character's heading each cycle would make a slow turn free, and the policy drifted off the
+clip's heading by several degrees per cycle when it did (a root-relative pose error growing
+from 0.014 to 0.18 m over 20 s).
 """
 
 from __future__ import annotations
@@ -102,16 +105,13 @@ class ReferenceTracker:
     def reanchor(self, sim: F.KinState, raw: F.KinState, clips: np.ndarray,
                  times: np.ndarray) -> np.ndarray:
         """Re-anchor worlds that entered a new cycle at `times` so that the reference root's
-        heading and ground position there equal the character's; returns their ids."""
+        ground position there equals the character's (heading kept); returns their ids."""
         now = self._cycles(clips, times)
         ids = np.nonzero(now > self.cycle)[0]
         self.cycle = np.maximum(self.cycle, now)
         if len(ids):
             t = torch.as_tensor(ids, device=self.device)
-            yaw = R.heading(sim.root_quat[t]) - R.heading(raw.root_quat[t])
-            q = R.yaw_quat(yaw)
-            turned = R.quat_rotate(q, raw.root_pos[t])
-            self.yaw[t] = yaw
+            turned = R.quat_rotate(R.yaw_quat(self.yaw[t]), raw.root_pos[t])
             self.shift[t] = sim.root_pos[t, :2] - turned[:, :2]
         return ids
 
