@@ -96,7 +96,8 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
 
     def run(variant, seed, dtw, fall):
         return {"variant": variant, "seed": seed, "run": str(tmp_path / f"{variant}{seed}"),
-                "dtw_pose_error_m": dtw, "pose_error_m": dtw, "fall_rate": fall,
+                "dtw_local_pose_error_m": dtw, "local_pose_error_m": dtw,
+                "dtw_pose_error_m": 9.0, "fall_rate": fall,
                 "samples": 1000, "wall_clock_s": 60.0}
 
     results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
@@ -105,9 +106,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
         folder = tmp_path / f"amp{seed}"
         folder.mkdir()
         folder.joinpath("metrics.jsonl").write_text("\n".join(json.dumps(d) for d in (
-            {"samples": 1_000_000, "eval/dtw_pose_error_m": 0.08, "eval/fall_rate": 0.0},
-            {"samples": 2_000_000, "eval/dtw_pose_error_m": second, "eval/fall_rate": 0.0},
-            {"samples": 3_000_000, "eval/dtw_pose_error_m": 0.03, "eval/fall_rate": 0.0})))
+            {"samples": 1_000_000, "eval/dtw_local_pose_error_m": 0.08, "eval/fall_rate": 0.0},
+            {"samples": 2_000_000, "eval/dtw_local_pose_error_m": second, "eval/fall_rate": 0.0},
+            {"samples": 3_000_000, "eval/dtw_local_pose_error_m": 0.03, "eval/fall_rate": 0.0})))
     args = SimpleNamespace(out=tmp_path, variants="amp,tracking", task="heading",
                            motion="walk", dataset=None, budget="1M", seeds=2, episodes=4,
                            seconds=5.0)

@@ -8,6 +8,7 @@ import pytest
 from motionprior.motion.pose_error import (
     dtw_align,
     dtw_pose_error,
+    heading_frame,
     pose_cost_matrix,
     pose_error,
     pose_error_per_frame,
@@ -195,3 +196,31 @@ def test_dtw_validation_allows_length_mismatch_only() -> None:
         dtw_pose_error(np.zeros((3, 2, 3)), np.zeros((3, 4, 3)))
     with pytest.raises(ValueError, match="NaN"):
         dtw_pose_error(np.zeros((3, 2, 3)), np.full((5, 2, 3), np.nan))
+
+
+def _yaw(x: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    out = x.copy()
+    out[..., 0], out[..., 1] = c * x[..., 0] - s * x[..., 1], s * x[..., 0] + c * x[..., 1]
+    return out
+
+
+def test_heading_frame_removes_each_frames_heading_only() -> None:
+    rng = np.random.default_rng(3)
+    poses = rng.normal(size=(40, 6, 3))
+    turned = _yaw(poses, rng.uniform(-np.pi, np.pi, 40)) + np.array([2.0, -1.0, 0.3])
+    # the AMP formula (world axes) scores the turn; the heading frame does not
+    assert pose_error(turned, poses) > 0.5
+    local, local_turned = heading_frame(poses, 0, 1, 2), heading_frame(turned, 0, 1, 2)
+    np.testing.assert_allclose(local_turned, local, atol=1e-12)
+    assert pose_error(local_turned, local) < 1e-12
+    # hand-checked: root at the origin, hip axis (right -> left) along +y, heights unchanged
+    axis = local[:, 1, :2] - local[:, 2, :2]
+    np.testing.assert_allclose(axis[:, 0], 0.0, atol=1e-12)
+    assert np.all(axis[:, 1] > 0)
+    np.testing.assert_allclose(local[:, 0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(local[..., 2], poses[..., 2] - poses[:, :1, 2])
+    # a real pose difference survives: lifting one body by 6 cm adds 6/6 = 1 cm
+    lifted = turned.copy()
+    lifted[:, 4, 2] += 0.06
+    assert pose_error(heading_frame(lifted, 0, 1, 2), local) == pytest.approx(0.01)

@@ -25,7 +25,8 @@ class CompareArgs:
     """Comma-separated variants: tracking, amp, adaptive, normadv, hierarchical,
     adaptive-hierarchical, amp-data (amp trained on --dataset)."""
     task: Literal["none", "heading"] = "heading"
-    """Task of every run ('heading' is the AMP paper's setting, w_G = w_S = 0.5)."""
+    """Task of every AMP run ('heading' is the AMP paper's setting, w_G = w_S = 0.5). The
+    tracking arm has none: its reference fixes the path."""
     seeds: int = 3
     """Seeds per variant."""
     budget: str = "30m"
@@ -82,10 +83,9 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
         "adaptive-hierarchical": "walk-heading-adaptive-hierarchical",
         "amp-data": "walk-heading" if heading else "walk",
     }[variant]
+    # tracking stays on its clip without a task: its reference keeps the clip's heading (as
+    # DeepMimic's does), so a heading command would contradict it
     cfg = preset_config(preset)
-    if variant == "tracking" and heading:
-        cfg = replace(cfg, env=replace(cfg.env, task=replace(cfg.env.task, name="heading")),
-                      weighting=replace(cfg.weighting, w_task=0.5, w_style=0.5))
     minutes, samples = parse_budget(args.budget)
     motion = args.dataset if variant == "amp-data" else args.motion
     return replace(cfg, motion=motion, seed=seed, max_minutes=minutes,
@@ -151,37 +151,38 @@ def main(argv: list[str]) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     references = (args.motion, *args.reference)
     results, remaining = [], []
-    for variant in variants:
-        for seed in range(args.seeds):
-            run = args.out / "runs" / f"{variant}-s{seed}"
-            done = run / "eval.json"
-            if done.exists():
-                print(f"{run.name}: finished, skipped")
-            elif args.report_only:
-                remaining.append(run.name)
-                continue
+    # seed-major, so that a comparison interrupted between sittings has every arm at the same
+    # number of seeds
+    for seed, variant in ((s, v) for s in range(args.seeds) for v in variants):
+        run = args.out / "runs" / f"{variant}-s{seed}"
+        done = run / "eval.json"
+        if done.exists():
+            print(f"{run.name}: finished, skipped")
+        elif args.report_only:
+            remaining.append(run.name)
+            continue
+        else:
+            if (run / "last.pt").exists():  # exactly the recorded configuration
+                print(f"{run.name}: resuming")
+                resume_training(run, progress=sys.stdout.isatty())
             else:
-                if (run / "last.pt").exists():  # exactly the recorded configuration
-                    print(f"{run.name}: resuming")
-                    resume_training(run, progress=sys.stdout.isatty())
-                else:
-                    run_training(run_config(variant, args.task, seed, args), run,
-                                 progress=sys.stdout.isatty())
-                if (run / "best.pt").exists():
-                    evaluate_checkpoint(run / "best.pt", args.episodes, args.seconds,
-                                        references, run / "eval_best.json",
-                                        motion_override=args.motion)
-                evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds, references,
-                                    done, motion_override=args.motion)
-                if args.commit:
-                    git_commit([run], f"compare {args.out.name}: {run.name} finished")
-            entry = {"variant": variant, "seed": seed, "run": str(run),
-                     **json.loads(done.read_text())}
-            best = run / "eval_best.json"
-            if best.exists():
-                entry["best"] = {k: v for k, v in json.loads(best.read_text()).items()
-                                 if k != "provenance"}
-            results.append(entry)
+                run_training(run_config(variant, args.task, seed, args), run,
+                             progress=sys.stdout.isatty())
+            if (run / "best.pt").exists():
+                evaluate_checkpoint(run / "best.pt", args.episodes, args.seconds,
+                                    references, run / "eval_best.json",
+                                    motion_override=args.motion)
+            evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds, references,
+                                done, motion_override=args.motion)
+            if args.commit:
+                git_commit([run], f"compare {args.out.name}: {run.name} finished")
+        entry = {"variant": variant, "seed": seed, "run": str(run),
+                 **json.loads(done.read_text())}
+        best = run / "eval_best.json"
+        if best.exists():
+            entry["best"] = {k: v for k, v in json.loads(best.read_text()).items()
+                             if k != "provenance"}
+        results.append(entry)
     if results:
         write_report(args, results, tuple(remaining))
         print(f"report: {args.out / 'report.md'}")

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from motionprior.characters.humanoid28 import BODY_NAMES
 from motionprior.env.imitation import EnvConfig, ImitationEnv
 from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
-from motionprior.motion.pose_error import dtw_pose_error, pose_error
+from motionprior.motion.pose_error import dtw_pose_error, heading_frame, pose_error
 from motionprior.sim.kinematics import pose_bodies
 
 
@@ -64,6 +65,12 @@ def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarr
     return pose_bodies(interpolate(ref, t0 + dt * np.arange(1, steps + 1)))
 
 
+def local(bodies: np.ndarray) -> np.ndarray:
+    """Body positions (T, 15, 3) in their pelvis's heading frame (hip axis along +y)."""
+    return heading_frame(bodies, 0, BODY_NAMES.index("left_thigh"),
+                         BODY_NAMES.index("right_thigh"))
+
+
 def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
     """DTW against a reference shorter than the rollout: mean over consecutive rollout segments
     of the reference's length (a single clip cannot be warped onto several cycles)."""
@@ -86,23 +93,29 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
     out: dict = {"episodes": episodes, "seconds_cap": seconds,
                  "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
                  "fall_rate": float(fell.mean())}
-    aligned, dtw = [], []
+    # Two frames: the AMP formula's (root-relative, world axes) and the heading frame (keys
+    # with "local"), in which a policy that turned on a heading command is scored by its pose,
+    # not by the direction it faces.
+    pairs = []
     for b, (clip, t0) in zip(bodies, starts, strict=True):
-        if len(b) < 2:
-            continue
-        motion = library.motions[int(clip)]
-        ref = _reference_bodies(motion, t0, len(b), env.dt)
-        aligned.append(pose_error(b, ref))
-        dtw.append(dtw_pose_error(b, ref))
-    out["pose_error_m"] = float(np.mean(aligned)) if aligned else float("nan")
-    out["dtw_pose_error_m"] = float(np.mean(dtw)) if dtw else float("nan")
-    for name, ref in (references or {}).items():
-        if ref.loop:
-            vals = [dtw_pose_error(b, _reference_bodies(ref, 0.0, len(b), env.dt))
-                    for b in bodies if len(b) >= 2]
-        else:
-            vals = [segment_dtw(b, ref.body_pos) for b in bodies if len(b) >= 2]
-        out[f"dtw_pose_error_m/{name}"] = float(np.mean(vals)) if vals else float("nan")
+        if len(b) >= 2:
+            pairs.append((b, _reference_bodies(library.motions[int(clip)], t0, len(b), env.dt)))
+    for tag, f in (("", lambda x: x), ("local_", local)):
+        scored = [(f(b), f(r)) for b, r in pairs]
+        out[f"{tag}pose_error_m"] = (float(np.mean([pose_error(b, r) for b, r in scored]))
+                                     if scored else float("nan"))
+        out[f"dtw_{tag}pose_error_m"] = (float(np.mean([dtw_pose_error(b, r)
+                                                        for b, r in scored]))
+                                         if scored else float("nan"))
+        for name, ref in (references or {}).items():
+            runs = [f(b) for b in bodies if len(b) >= 2]
+            if ref.loop:
+                vals = [dtw_pose_error(b, f(_reference_bodies(ref, 0.0, len(b), env.dt)))
+                        for b in runs]
+            else:
+                vals = [segment_dtw(b, f(ref.body_pos)) for b in runs]
+            out[f"dtw_{tag}pose_error_m/{name}"] = (float(np.mean(vals)) if vals
+                                                     else float("nan"))
     if env.task.has_reward:
         out["task_reward"] = task_reward
         out["heading_speed_error_mps"], out["heading_direction_error_rad"] = (

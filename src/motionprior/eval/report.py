@@ -14,8 +14,10 @@ import numpy as np
 from motionprior.eval.policy_eval import reference_name
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
 
-LABELS = {"dtw_pose_error_m": "DTW vs training clip (m)",
-          "pose_error_m": "time-aligned (m)", "fall_rate": "fall rate",
+LABELS = {"dtw_local_pose_error_m": "DTW vs training clip (m)",
+          "dtw_pose_error_m": "DTW vs training clip, world axes (m)",
+          "local_pose_error_m": "time-aligned (m)",
+          "pose_error_m": "time-aligned, world axes (m)", "fall_rate": "fall rate",
           "task_reward": "task reward", "heading_speed_error_mps": "speed error (m/s)",
           "heading_direction_error_rad": "direction error (rad)"}
 RATES = {"fall_rate"}  # bounded in [0, 1]: their intervals are clipped to it
@@ -24,19 +26,34 @@ NO_WALK = 0.5
 THRESHOLD_M = 0.05
 
 
+PERIODIC = "eval/dtw_local_pose_error_m"
+"""The periodic evaluations' DTW (heading frame, against the training clip)."""
+
+
 def primary_key(references: tuple[str, ...]) -> str:
-    """DTW against the first extra reference (the study's walk), else the training clip."""
-    return f"dtw_pose_error_m/{reference_name(references[0])}" if references \
-        else "dtw_pose_error_m"
+    """DTW in the heading frame against the first extra reference (the study's walk), else the
+    training clip. Heading frame: arms on the heading task turn on command, and the AMP
+    formula's world axes would score the direction they face."""
+    return f"dtw_local_pose_error_m/{reference_name(references[0])}" if references \
+        else "dtw_local_pose_error_m"
+
+
+def _label(key: str) -> str:
+    if key in LABELS:
+        return LABELS[key]
+    frame = "" if key.startswith("dtw_local_") else ", world axes"
+    return f"DTW vs {key.split('/', 1)[-1]}{frame} (m)"
 
 
 def metric_keys(results: list[dict], primary: str) -> list[tuple[str, str]]:
     present = {k for r in results for k in r}
-    refs = sorted(k for k in present if k.startswith("dtw_pose_error_m/") and k != primary)
-    keys = [primary] + [k for k in ("dtw_pose_error_m", *refs) if k != primary]
-    keys += [k for k in ("pose_error_m", "fall_rate", "task_reward", "heading_speed_error_mps",
-                         "heading_direction_error_rad") if k in present]
-    return [(k, LABELS.get(k, "DTW vs " + k.split("/", 1)[-1] + " (m)")) for k in keys]
+    refs = sorted(k for k in present if k.startswith("dtw_local_pose_error_m/"))
+    keys = [primary] + [k for k in ("dtw_local_pose_error_m", *refs) if k != primary]
+    keys += [k for k in ("local_pose_error_m", "fall_rate", "task_reward",
+                         "heading_speed_error_mps", "heading_direction_error_rad",
+                         "dtw_pose_error_m", *(k.replace("_local", "") for k in refs),
+                         "pose_error_m") if k in present]
+    return [(k, _label(k)) for k in keys]
 
 
 def samples_to(run: Path, threshold: float = THRESHOLD_M) -> int | None:
@@ -45,7 +62,7 @@ def samples_to(run: Path, threshold: float = THRESHOLD_M) -> int | None:
     if not log.exists():
         return None
     for d in map(json.loads, log.read_text().splitlines()):
-        if d.get("eval/dtw_pose_error_m", math.inf) <= threshold and d.get("eval/fall_rate") == 0:
+        if d.get(PERIODIC, math.inf) <= threshold and d.get("eval/fall_rate") == 0:
             return int(d["samples"])
     return None
 
@@ -193,7 +210,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     answer = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if answer:
         lines += ["## Answer (generated from the table)", "", *answer, ""]
-    if _plot(_curves(results, "eval/dtw_pose_error_m"), "periodic DTW pose error (m)",
+    if _plot(_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
              out / "learning_curves.png"):
         lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
     alpha = {v: c for v, c in _curves(results, "weighting/alpha").items() if "adaptive" in v}

@@ -9,7 +9,9 @@ formula (and the AMP code) literally; the root's own term is zero by constructio
 ``(J - 1) / J`` times the mean over non-root bodies.
 
 Inputs are world body positions ``(T, J, 3)``; making them root-relative removes global
-translation only (not heading), exactly as in the formula.
+translation only (not heading), exactly as in the formula. `heading_frame` also removes each
+frame's heading (for policies that turn on command, whose poses the formula would otherwise
+score by the direction they face).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "dtw_align",
+    "heading_frame",
     "dtw_pose_error",
     "pose_cost_matrix",
     "pose_error",
@@ -39,6 +42,21 @@ def _root_relative(x: np.ndarray, root: int, name: str) -> np.ndarray:
     if not 0 <= root < x.shape[1]:
         raise ValueError(f"root index {root} out of range for {x.shape[1]} bodies")
     return x - x[:, root : root + 1]
+
+
+def heading_frame(x: np.ndarray, root: int, left: int, right: int) -> np.ndarray:
+    """Root-relative positions (T, J, 3), z up, turned about the vertical so that each frame's
+    right-to-left axis (bodies `right` -> `left`, e.g. the hips) points along +y: the pose
+    without its heading. Positions only, so it applies alike to simulated and reference bodies
+    of any source."""
+    p = _root_relative(x, root, "bodies")
+    axis = p[:, left, :2] - p[:, right, :2]
+    turn = np.pi / 2 - np.arctan2(axis[:, 1], axis[:, 0])  # takes the axis to +y
+    c, s = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    out = p.copy()
+    out[..., 0] = c * p[..., 0] - s * p[..., 1]
+    out[..., 1] = s * p[..., 0] + c * p[..., 1]
+    return out
 
 
 def _validated_pair(pred: np.ndarray, ref: np.ndarray, root: int) -> tuple[np.ndarray, np.ndarray]:

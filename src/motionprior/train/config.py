@@ -58,8 +58,8 @@ class TrainConfig:
     """Seed of the periodic evaluations' start times (they choose best.pt). `motionprior eval`
     defaults to seed 1234, so a final evaluation never reuses the selection episodes."""
     stop_at_dtw: float = 0.0
-    """Stop at the first periodic evaluation with DTW pose error <= this (m) and no falls
-    (0: never); for samples-to-threshold measurements."""
+    """Stop at the first periodic evaluation with DTW pose error (heading frame) <= this (m)
+    and no falls (0: never); for samples-to-threshold measurements."""
     checkpoint_every: int = 25
     """Iterations between checkpoints (the last one is always written)."""
     seed: int = 0

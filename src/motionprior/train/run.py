@@ -44,8 +44,9 @@ def _progress(enabled: bool):
 
 def selection_score(ev: dict) -> float:
     """Falls first, then DTW error: a policy that falls at once has a short, deceptively low
-    pose error."""
-    return 10.0 * ev["fall_rate"] + ev["dtw_pose_error_m"]
+    pose error. DTW in the heading frame, so that heading-task runs are not scored by the
+    directions they were told to face."""
+    return 10.0 * ev["fall_rate"] + ev["dtw_local_pose_error_m"]
 
 
 def _cut_metrics(path: Path, iteration: int) -> None:
@@ -142,14 +143,14 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
                 if isinstance(v, (int, float)) and math.isfinite(v):
                     writer.add_scalar(k, v, trainer.samples)
             reached = bool(cfg.stop_at_dtw and "eval/fall_rate" in m and m["eval/fall_rate"] == 0
-                           and m["eval/dtw_pose_error_m"] <= cfg.stop_at_dtw)
+                           and m["eval/dtw_local_pose_error_m"] <= cfg.stop_at_dtw)
             if it % cfg.checkpoint_every == 0 and not reached:
                 save(out / "last.pt")
             bar.update(task, completed=trainer.samples, info=(
                 f"{m['sps/total']:,.0f} sps  ep {m['episode_length']:.0f}  "
                 f"r_S {m['reward/style']:.2f}"))
             if reached:
-                print(f"stop: DTW {m['eval/dtw_pose_error_m']:.4f} m <= {cfg.stop_at_dtw} m "
+                print(f"stop: DTW {m['eval/dtw_local_pose_error_m']:.4f} m <= {cfg.stop_at_dtw} m "
                       f"with no falls at {trainer.samples:,} samples")
                 break
     save(out / "last.pt")
