@@ -9,7 +9,9 @@ c3cf43f2e36bae82, 2d46f3b317a14483. Issue 12 kept the first (PPO's reward channe
 bit-identical for one channel) and changed the other two by design (the relative-loss
 adaptive rule; the re-anchored DeepMimic tracking): a84326a74e98810e, 1c9c057b986a1ed4.
 The tracking reward then moved from the DeepMimic paper's equations to its code's
-(env/rewards.py): 8e7a2d10b781f95d.
+(env/rewards.py): 8e7a2d10b781f95d; and its reference stopped turning to the character's
+heading at each cycle (issue 12, DeepMimic's sync_char_root_rot false): 4f065c3034ae840e.
+Distributed training (issue 15) left all three unchanged on one process.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ from motionprior.amp.discriminator import (
     style_reward,
 )
 from motionprior.amp.replay import ReplayBuffer
+from motionprior.nn import distributed
 
 DataFn = Callable[[int], list[Tensor]]
 """data_inputs_fn(n) -> one (n, D_in_k) tensor of motion-capture inputs per term, in term order."""
@@ -69,6 +70,7 @@ class StyleTerm:
         total = loss + cfg.grad_penalty * gp + cfg.logit_reg * logit_l2 + cfg.weight_decay * l2
         self.optimizer.zero_grad(set_to_none=True)
         total.backward()
+        distributed.average_gradients(disc.parameters())
         self.optimizer.step()
         with torch.no_grad():
             acc = 0.5 * ((d_data > 0).float().mean() + (d_policy < 0).float().mean())

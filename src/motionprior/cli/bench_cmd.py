@@ -11,11 +11,13 @@ work around it.
 from __future__ import annotations
 
 import inspect
+import json
 import os
 import statistics
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import torch
@@ -38,6 +40,8 @@ class EnvBench:
     (alternating keeps both measurements under the same background load)."""
     nthread: int = 0
     """Simulation threads (0: all usable cores)."""
+    backend: Literal["cpu", "warp"] = "cpu"
+    """Simulator backend ('warp': MuJoCo Warp on its default device; the gpu extra)."""
     torch_threads: int = 1
     """Torch intra-op threads for the env's small tensor ops (0: torch's default; with more
     than 1 torch's thread pool contends with the simulator's threads for the cores)."""
@@ -73,6 +77,13 @@ class TrainBench:
     """Discriminators, as `motionprior train --variant`."""
     target: float = 0.5
     """Ratio training / physics-only that counts as met."""
+    nproc: tuple[int, ...] = ()
+    """Rank counts to compare, each run by torchrun in a child process (every rank gets
+    usable cores / ranks simulation threads and one torch thread; num_envs worlds per rank);
+    prints a table of samples/s over all ranks. Empty: measure this process (under torchrun:
+    all its ranks)."""
+    json_out: Path | None = None
+    """Also write the measured rates to this JSON file."""
 
 
 def _header(nthread: int) -> str:
@@ -140,7 +151,9 @@ def bench_env(args: EnvBench) -> int:
     from motionprior.train.data import build_library
 
     library = build_library(args.motion)
-    print(_header(args.nthread))
+    print(_header(args.nthread) if args.backend == "cpu" else
+          f"backend warp (MuJoCo Warp, float32) on its default device; load average "
+          f"{os.getloadavg()[0]:.2f}")
     print(f"env step = actions, PD targets, physics, observations, features, resets; "
           f"{args.rounds} x {args.steps} steps per size, medians; target ratio {args.target}")
     print("physics-only replays the env's own PD targets from the same start state")
@@ -149,8 +162,12 @@ def bench_env(args: EnvBench) -> int:
     g = torch.Generator().manual_seed(0)
     for n in args.sizes:
         cfg = EnvConfig(num_envs=n, nthread=args.nthread, tracking=args.tracking,
-                        task=TaskConfig(name=args.task))
-        env = ImitationEnv(cfg, library, seed=0)
+                        task=TaskConfig(name=args.task), backend=args.backend)
+        try:
+            env = ImitationEnv(cfg, library, seed=0)
+        except ValueError as e:  # the warp extra missing
+            print(f"motionprior bench: {e}", file=sys.stderr)
+            return 2
         env.reset()
         env.step(torch.zeros(n, env.num_actions))  # first-call costs stay out of the timing
         phys, full, share = [], [], []
@@ -166,15 +183,21 @@ def bench_env(args: EnvBench) -> int:
 
 
 def bench_train(args: TrainBench) -> int:
+    from motionprior.nn import distributed
     from motionprior.train.config import TrainConfig
     from motionprior.train.data import build_library
     from motionprior.train.trainer import Trainer
 
+    if args.nproc:
+        return _bench_ranks(args)
+    distributed.init_from_env("cpu")
+    world, lead = distributed.world_size(), distributed.rank() == 0
     cfg = TrainConfig(motion=args.motion, reward=args.reward, variant=args.variant,
                       num_steps=args.num_steps, torch_threads=args.torch_threads,
                       eval_every=0, env=EnvConfig(num_envs=args.num_envs, nthread=args.nthread))
     trainer = Trainer(cfg, build_library(args.motion))
-    print(_header(args.nthread))
+    if lead:
+        print(_header(trainer.env.cfg.nthread))
     trainer.iterate()  # warm-up: allocations, first discriminator batches
     start = dict(trainer.timing)
     with RecordedTargets(trainer.env.backend) as rec:
@@ -183,17 +206,73 @@ def bench_train(args: TrainBench) -> int:
             trainer.iterate()
         wall = time.perf_counter() - tic
     samples = args.iterations * args.num_steps * args.num_envs
-    train_sps = samples / wall
-    phys_sps = rec.replay_sps()
+    # all ranks together: their samples over the slowest rank's time; their replays run
+    # side by side (the all-reduce before them lines them up)
+    wall = float(distributed.all_sum(torch.tensor(wall)).item()) / world
+    train_sps = world * samples / wall
+    distributed.all_sum(torch.zeros(1))
+    phys_sps = float(distributed.all_sum(torch.tensor(rec.replay_sps())).item())
     spent = {k: trainer.timing[k] - start[k] for k in trainer.timing}
     ratio = train_sps / phys_sps
+    if not lead:
+        return 0
     print(f"N={args.num_envs} x {args.num_steps} steps x {args.iterations} iterations, "
           f"reward={args.reward}, variant={args.variant}")
+    print(f"  ranks                  {world:>10}  ({trainer.env.cfg.nthread} simulation "
+          "thread(s) each; samples/s below are of all ranks)")
     print(f"  training (end to end)  {train_sps:>10,.0f} samples/s")
     print(f"  physics only           {phys_sps:>10,.0f} samples/s")
     print(f"  ratio                  {ratio:>10.2f}  (target {args.target}: "
           f"{_verdict(ratio, args.target)})")
     print("  time shares: " + ", ".join(f"{k} {v / wall:.0%}" for k, v in spent.items()))
+    if args.json_out:
+        args.json_out.write_text(json.dumps({"ranks": world, "nthread": trainer.env.cfg.nthread,
+                                             "training_sps": train_sps,
+                                             "physics_sps": phys_sps}))
+    return 0
+
+
+def _bench_ranks(args: TrainBench) -> int:
+    """`bench train` under torchrun at each rank count; one table."""
+    import subprocess
+    import tempfile
+    from dataclasses import fields
+
+    cores = _usable_cores()
+    rows = []
+    for n in args.nproc:
+        if n < 1 or cores % n:
+            print(f"motionprior bench: --nproc {n}: use a divisor of the {cores} usable cores",
+                  file=sys.stderr)
+            return 2
+        flags = []
+        for f in fields(args):
+            if f.name not in ("nproc", "nthread", "torch_threads", "json_out"):
+                flags += [f"--{f.name.replace('_', '-')}", str(getattr(args, f.name))]
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "rates.json"
+            cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone",
+                   "--nproc-per-node", str(n), "-m", "motionprior", "bench", "train",
+                   "--nthread", str(cores // n), "--torch-threads", "1", "--json-out",
+                   str(out), *flags]
+            p = subprocess.run(cmd, capture_output=True, text=True,
+                               env={**os.environ, "OMP_NUM_THREADS": "1"})
+            if p.returncode != 0 or not out.exists():
+                print(f"motionprior bench: {n} rank(s) failed: {p.stderr.strip()[-500:]}",
+                      file=sys.stderr)
+                return 2
+            r = json.loads(out.read_text())
+        rows.append((n, cores // n, r["training_sps"], r["physics_sps"]))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"{cores} usable cores, one torch thread per rank; load average {load:.2f} (other "
+          "processes on these cores lower every column)")
+    print(f"N={args.num_envs} worlds per rank x {args.num_steps} steps x {args.iterations} "
+          f"iterations, reward={args.reward}, variant={args.variant}; gloo")
+    print(f"{'ranks':>6} {'threads/rank':>13} {'training/s':>11} {'physics-only/s':>15} "
+          f"{'ratio':>6} {'vs 1 rank':>10}")
+    for ranks, threads, train, phys in rows:
+        print(f"{ranks:>6} {threads:>13} {train:>11,.0f} {phys:>15,.0f} {train / phys:>6.2f} "
+              f"{train / rows[0][2]:>10.2f}")
     return 0
 
 

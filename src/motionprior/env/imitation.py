@@ -4,6 +4,7 @@ AMP observes them. Torch tensors in and out; simulation behind the `Backend` bou
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import torch
@@ -16,7 +17,7 @@ from motionprior.env.tasks import TaskConfig, make_task
 from motionprior.env.tracking import ReferenceTracker, frame_dim, phase_features, relative_frame
 from motionprior.motion import quat as Q
 from motionprior.motion.library import MotionLibrary
-from motionprior.sim.backend import Backend, CpuBackend
+from motionprior.sim.backend import Backend, make_backend
 from motionprior.sim.kinematics import (
     ROOT_POS,
     ROOT_QUAT,
@@ -37,7 +38,10 @@ class EnvConfig:
     physics_hz: float = 120.0
     """Physics rate; physics_hz / policy_hz substeps run inside one MuJoCo call."""
     nthread: int = 0
-    """Simulation threads (0: all usable cores)."""
+    """Simulation threads of the cpu backend (0: all usable cores)."""
+    backend: Literal["cpu", "warp"] = "cpu"
+    """Simulator: 'cpu' (mujoco.batch, float64) or 'warp' (MuJoCo Warp, float32, on the
+    default warp device: the GPU when there is one; `pip install motionprior[gpu]`)."""
     episode_s: float = 10.0
     """Episode length before a time-out (seconds)."""
     rsi_prob: float = 0.5
@@ -86,8 +90,8 @@ class ImitationEnv:
             raise ValueError("physics_hz must be a multiple of policy_hz")
         self.dt = 1.0 / cfg.policy_hz
         self.model = humanoid28.build_model(1.0 / cfg.physics_hz)
-        self.backend = backend or CpuBackend(self.model, cfg.num_envs, substeps,
-                                             cfg.nthread or _usable_cores())
+        self.backend = backend or make_backend(cfg.backend, self.model, cfg.num_envs, substeps,
+                                               cfg.nthread or _usable_cores())
         self.generator = torch.Generator().manual_seed(seed)
         self.task = make_task(cfg.task, cfg.num_envs, self.device)
         offset, scale = humanoid28.pd_offset_scale()

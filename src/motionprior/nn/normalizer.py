@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from motionprior.nn import distributed
+
 
 class RunningNorm(nn.Module):
     """Normalises inputs with running statistics: ``clip((x - mean) / sqrt(var + eps))``.
@@ -12,7 +14,8 @@ class RunningNorm(nn.Module):
     Statistics are float64 buffers (so ``state_dict`` carries them and long runs do not lose
     precision) merged batch by batch with Chan et al.'s parallel update. ``update`` is explicit:
     calling the module never changes the statistics, so the caller decides when they move.
-    Set ``frozen = True`` to make ``update`` a no-op (evaluation, fine-tuning).
+    Set ``frozen = True`` to make ``update`` a no-op (evaluation, fine-tuning). Under
+    torch.distributed the batch is every rank's rows together, so all ranks stay identical.
     """
 
     mean: torch.Tensor
@@ -37,11 +40,11 @@ class RunningNorm(nn.Module):
         if self.frozen:
             return
         x = x.reshape(-1, *self.shape).to(self.mean.device, torch.float64)
-        n = x.shape[0]
+        if x.shape[0] == 0 and not distributed.active():
+            return
+        n, batch_mean, batch_var = distributed.moments(x)  # every rank's rows together
         if n == 0:
             return
-        batch_mean = x.mean(dim=0)
-        batch_var = x.var(dim=0, unbiased=False)
         total = self.count + n
         delta = batch_mean - self.mean
         # Chan et al.: combine the sums of squared deviations M2 = var * count of both parts.

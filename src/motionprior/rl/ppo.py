@@ -25,6 +25,7 @@ from typing import Any, Literal
 import torch
 from torch import nn
 
+from motionprior.nn import distributed
 from motionprior.rl.networks import Activation, ActorCritic
 from motionprior.rl.storage import RolloutStorage
 
@@ -136,8 +137,9 @@ def standardized_mix(advantages: torch.Tensor, weights: torch.Tensor, standardiz
                      ) -> torch.Tensor:
     """(B, C) per-channel advantages -> (B,): each channel standardised over the batch (if
     `standardize`), then weighted and summed. One channel of weight 1 is plain PPO."""
-    if standardize:
-        advantages = (advantages - advantages.mean(0)) / (advantages.std(0) + 1e-8)
+    if standardize:  # over every rank's batch together
+        mean, std = distributed.mean_std(advantages)
+        advantages = (advantages - mean) / (std + 1e-8)
     return (advantages * weights).sum(-1)
 
 
@@ -281,13 +283,15 @@ class PPO:
                 - cfg.entropy_coef * entropy
                 + cfg.bound_loss_coef * b_loss
             )
-            with torch.no_grad():
-                kl = gaussian_kl(old_mus[idx], old_std, mu, self.policy.std).mean()
+            with torch.no_grad():  # all ranks adapt the learning rate alike
+                kl = distributed.all_mean(
+                    gaussian_kl(old_mus[idx], old_std, mu, self.policy.std).mean())
             if cfg.schedule == "adaptive":
                 self._adapt_learning_rate(kl.item())
 
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            distributed.average_gradients(self.policy.parameters())
             nn.utils.clip_grad_norm_(self._actor_params, cfg.max_grad_norm)
             nn.utils.clip_grad_norm_(self._critic_params, cfg.max_grad_norm)
             self.optimizer.step()

@@ -1,7 +1,7 @@
 """The simulation boundary: reset worlds, set PD targets, step, read state.
 
-Env, RL and AMP code only talk to this small surface, so a GPU backend (MJX/Warp) can be
-added beside `CpuBackend` without touching them.
+Env, RL and AMP code only talk to this small surface: `CpuBackend` (mujoco.batch) and
+`WarpBackend` (MuJoCo Warp, `sim/warp_backend.py`) sit behind it.
 """
 
 from __future__ import annotations
@@ -104,3 +104,18 @@ class CpuBackend:
 
     def state(self) -> SimState:
         return SimState(self._qpos, self._qvel, self._xpos[:, 1:], self._sensor, self._diverged)
+
+
+def make_backend(name: str, model: mujoco.MjModel, num_envs: int, substeps: int,
+                 nthread: int) -> Backend:
+    """'cpu': `CpuBackend`; 'warp': `WarpBackend` (imported only here: an optional extra)."""
+    if name == "cpu":
+        return CpuBackend(model, num_envs, substeps, nthread)
+    if name == "warp":
+        try:
+            from motionprior.sim.warp_backend import WarpBackend
+        except ImportError as e:
+            raise ValueError(f"the warp backend needs mujoco_warp ({e.name} is not installed):"
+                             " pip install 'motionprior[gpu]'") from None
+        return WarpBackend(model, num_envs, substeps)
+    raise ValueError(f"unknown backend {name!r}; choose cpu or warp")

@@ -16,6 +16,8 @@ import mujoco
 import numpy as np
 import torch
 
+from motionprior.nn import distributed
+
 
 def _git(*args: str) -> str | None:
     root = Path(__file__).resolve().parents[3]  # the source checkout, when there is one
@@ -46,6 +48,7 @@ def new_segment(start_iteration: int, start_samples: int, overrides: dict | None
                      "python": platform.python_version()},
         "command": list(sys.argv if argv is None else argv),
         "host_cores": os.cpu_count(), "usable_cores": usable,
+        "world_size": distributed.world_size(), "backend": distributed.backend(),
         "start_iteration": start_iteration, "start_samples": start_samples,
         "end_iteration": None, "end_samples": None,
         "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "ended_at": None, "wall_s": None,

@@ -8,6 +8,7 @@ import math
 import time
 from pathlib import Path
 
+from motionprior.nn import distributed
 from motionprior.train.checkpoint import (
     checkpoint_config,
     export_policy,
@@ -82,29 +83,38 @@ def resume_training(run: Path, overrides: tuple[str, ...] = (), progress: bool =
 
 def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = None,
            overrides: dict | None = None) -> int:
-    """The run loop; `state` (a loaded last.pt) resumes from it."""
+    """The run loop; `state` (a loaded last.pt) resumes from it. Under torchrun every rank
+    runs it: rank 0 (the lead) alone evaluates and writes; each checkpoint holds every rank's
+    trainer state (worlds, generators, replay buffers), so a resume continues each rank."""
     from torch.utils.tensorboard import SummaryWriter
 
+    distributed.init_from_env(cfg.device)
+    lead, world = distributed.rank() == 0, distributed.world_size()
     resume = state is not None
+    if resume and int(state.get("world_size", 1)) != world:
+        raise ConfigError(out / "last.pt", f"was written by {state.get('world_size', 1)} "
+                          f"rank(s); resume it with the same number (this start has {world})")
     library = build_library(cfg.motion)
     try:  # a config the trainer refuses (e.g. adaptive weighting without a task) is bad input
         trainer = Trainer(cfg, library)
     except ValueError as e:
         raise ConfigError(out / "config.yaml" if resume else "the config", str(e)) from None
-    out.mkdir(parents=True, exist_ok=True)
+    if lead:
+        out.mkdir(parents=True, exist_ok=True)
     if resume:
-        trainer.load_state_dict(state["trainer"])
-        best = float(state.get("best", math.inf))
+        rank = distributed.rank()
+        trainer.load_state_dict(state["trainer"] if rank == 0 else state["ranks"][rank - 1])
+        best = {"score": float(state.get("best", math.inf))}
         elapsed0 = float(state.get("elapsed", 0.0))
         segments = list((state.get("provenance") or {}).get("segments", []))
-        _cut_metrics(out / "metrics.jsonl", trainer.iteration)
         best_file = out / "best.pt"
-        if best_file.exists() and load_checkpoint(best_file)["trainer"]["iteration"] > \
-                trainer.iteration:
-            best_file.unlink()  # from the discarded stretch after the checkpoint: redone
+        if lead:
+            _cut_metrics(out / "metrics.jsonl", trainer.iteration)
+            if best_file.exists() and load_checkpoint(best_file)["trainer"]["iteration"] > \
+                    trainer.iteration:
+                best_file.unlink()  # from the discarded stretch after the checkpoint: redone
     else:
-        best, elapsed0, segments = math.inf, 0.0, []
-    (out / "config.yaml").write_text(config_to_yaml(cfg))
+        best, elapsed0, segments = {"score": math.inf}, 0.0, []
     segment = new_segment(trainer.iteration, trainer.samples, overrides)
     start = time.time()
 
@@ -112,51 +122,82 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
         return {"segments": [*segments, close_segment(segment, trainer.iteration,
                                                       trainer.samples, time.time() - start)]}
 
-    def save(path: Path) -> None:
+    def save(path: Path, every_rank: bool = True) -> None:
+        """Called by every rank together (the gather), or by the lead alone with
+        every_rank=False (best.pt: a policy to keep, resumed from only on one rank)."""
+        states = distributed.gather_to_rank0(trainer.state_dict()) if every_rank else None
+        if not lead:
+            return
         prov = provenance()
+        extra = {"world_size": world, "ranks": states[1:]} if world > 1 and states else {}
         save_checkpoint(path, {"format": "motionprior-checkpoint", "version": 2,
                                "config": config_to_yaml(cfg), "trainer": trainer.state_dict(),
-                               "best": best, "elapsed": elapsed0 + time.time() - start,
-                               "provenance": prov})
+                               "best": best["score"], "elapsed": elapsed0 + time.time() - start,
+                               "provenance": prov, **extra})
         write_provenance(out / "provenance.json", prov["segments"])
 
-    write_provenance(out / "provenance.json", provenance()["segments"])
-    writer = SummaryWriter(str(out / "tb"))
-    with (out / "metrics.jsonl").open("a") as log, _progress(progress) as bar:
+    if lead:
+        (out / "config.yaml").write_text(config_to_yaml(cfg))
+        write_provenance(out / "provenance.json", provenance()["segments"])
+        _loop(cfg, trainer, out, progress, save, lambda: elapsed0 + time.time() - start,
+              best, SummaryWriter(str(out / "tb")))
+    else:
+        _loop(cfg, trainer, out, False, save, lambda: elapsed0 + time.time() - start, best,
+              None)
+    save(out / "last.pt")
+    if lead:
+        # the slim deployable policy: the best checkpoint when evaluations chose one
+        export_policy(out / "best.pt" if (out / "best.pt").exists() else out / "last.pt",
+                      out / "policy.pt")
+        print(f"run folder: {out}  samples: {trainer.samples:,}  "
+              f"iterations: {trainer.iteration}" + (f"  ranks: {world}" if world > 1 else ""))
+    return 0
+
+
+def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, elapsed,
+          best: dict[str, float], writer) -> None:
+    """Iterate until the budget is spent; `best["score"]` follows the best selection score.
+    `writer` None: a rank that neither evaluates nor writes; stops are agreed by all ranks,
+    so they leave the loop at the same iteration."""
+    lead = writer is not None
+    log = (out / "metrics.jsonl").open("a") if lead else None
+    with _progress(progress) as bar:
         task = bar.add_task("train", total=cfg.max_samples, completed=trainer.samples, info="")
         while trainer.samples < cfg.max_samples:
-            if cfg.max_minutes and elapsed0 + time.time() - start > 60 * cfg.max_minutes:
+            if distributed.agree(lead and bool(cfg.max_minutes)
+                                 and elapsed() > 60 * cfg.max_minutes):
                 break
             m = trainer.iterate()
-            m["wall_s"] = elapsed0 + time.time() - start
+            m["wall_s"] = elapsed()
             it = trainer.iteration
-            if cfg.eval_every and it % cfg.eval_every == 0:
-                ev = evaluate_trainer(trainer)
-                m.update({f"eval/{k}": v for k, v in ev.items() if isinstance(v, float)})
-                score = selection_score(ev)
-                if score < best:
-                    best = score
-                    save(out / "best.pt")
-            log.write(json.dumps(m) + "\n")
-            log.flush()
-            for k, v in m.items():
-                if isinstance(v, (int, float)) and math.isfinite(v):
-                    writer.add_scalar(k, v, trainer.samples)
-            reached = bool(cfg.stop_at_dtw and "eval/fall_rate" in m and m["eval/fall_rate"] == 0
-                           and m["eval/dtw_local_pose_error_m"] <= cfg.stop_at_dtw)
+            reached = False
+            if lead:
+                if cfg.eval_every and it % cfg.eval_every == 0:
+                    ev = evaluate_trainer(trainer)
+                    m.update({f"eval/{k}": v for k, v in ev.items() if isinstance(v, float)})
+                    score = selection_score(ev)
+                    if score < best["score"]:
+                        best["score"] = score
+                        save(out / "best.pt", every_rank=False)
+                log.write(json.dumps(m) + "\n")
+                log.flush()
+                for k, v in m.items():
+                    if isinstance(v, (int, float)) and math.isfinite(v):
+                        writer.add_scalar(k, v, trainer.samples)
+                reached = bool(cfg.stop_at_dtw and "eval/fall_rate" in m
+                               and m["eval/fall_rate"] == 0
+                               and m["eval/dtw_local_pose_error_m"] <= cfg.stop_at_dtw)
+            reached = distributed.agree(reached)
             if it % cfg.checkpoint_every == 0 and not reached:
                 save(out / "last.pt")
             bar.update(task, completed=trainer.samples, info=(
                 f"{m['sps/total']:,.0f} sps  ep {m['episode_length']:.0f}  "
                 f"r_S {m['reward/style']:.2f}"))
             if reached:
-                print(f"stop: DTW {m['eval/dtw_local_pose_error_m']:.4f} m <= {cfg.stop_at_dtw} m "
-                      f"with no falls at {trainer.samples:,} samples")
+                if lead:
+                        print(f"stop: DTW {m['eval/dtw_local_pose_error_m']:.4f} m <= "
+                          f"{cfg.stop_at_dtw} m with no falls at {trainer.samples:,} samples")
                 break
-    save(out / "last.pt")
-    writer.close()
-    # the slim deployable policy: the best checkpoint when evaluations chose one
-    export_policy(out / "best.pt" if (out / "best.pt").exists() else out / "last.pt",
-                  out / "policy.pt")
-    print(f"run folder: {out}  samples: {trainer.samples:,}  iterations: {trainer.iteration}")
-    return 0
+    if lead:
+        log.close()
+        writer.close()

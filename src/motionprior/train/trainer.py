@@ -7,6 +7,7 @@ discriminator update from the replay buffer and motion-library windows; weightin
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import replace
 
@@ -19,6 +20,7 @@ from motionprior.amp.weighting import Weighting, make_weighting
 from motionprior.env.imitation import ImitationEnv, data_windows
 from motionprior.env.tasks import make_task
 from motionprior.motion.library import MotionLibrary
+from motionprior.nn import distributed
 from motionprior.rl.ppo import PPO
 from motionprior.train.config import TrainConfig
 
@@ -36,25 +38,42 @@ def weighting_for(cfg: TrainConfig) -> Weighting:
     return make_weighting(cfg.weighting, has_task)
 
 
+RANK_SEED_STRIDE = 10_000
+"""Rank r's worlds, action noise and data batches are seeded from seed + r * this (rank 0
+keeps the single-process seeds); the networks start from `seed` on every rank."""
+
+
 class Trainer:
+    """Under torch.distributed (torchrun) every rank builds one: its own `num_envs` worlds
+    and seeds, identical learners (averaged gradients, pooled statistics)."""
+
     def __init__(self, cfg: TrainConfig, library: MotionLibrary):
         self.cfg = cfg
         self.device = torch.device(cfg.device)
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)  # network initialisation
+        self.world = distributed.world_size()
+        seed = cfg.seed + RANK_SEED_STRIDE * distributed.rank()
         self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
         history = max([s.window for s in self.inputs] + [2])
         env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
-        self.env = ImitationEnv(env_cfg, library, seed=cfg.seed, device=self.device)
-        self.generator = torch.Generator().manual_seed(cfg.seed + 1)
+        if self.world > 1 and env_cfg.nthread == 0:  # this machine's cores split between ranks
+            usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+                else os.cpu_count() or 1
+            env_cfg = replace(env_cfg, nthread=max(1, usable // distributed.local_world_size()))
+        self.env = ImitationEnv(env_cfg, library, seed=seed, device=self.device)
+        self.generator = torch.Generator().manual_seed(seed + 1)
         self.weighting = weighting_for(cfg)
         self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
-                       cfg.num_steps, self.device, torch.Generator().manual_seed(cfg.seed + 2),
+                       cfg.num_steps, self.device, torch.Generator().manual_seed(seed + 2),
                        self.weighting.channel_weights)
         self.prior = AdversarialPrior([
             StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
             for s in self.inputs]) if self.inputs else None
+        distributed.broadcast_module(self.ppo.policy)
+        for term in self.prior.terms if self.prior is not None else []:
+            distributed.broadcast_module(term.disc)
         n, t = env_cfg.num_envs, cfg.num_steps
         self._windows = torch.zeros(t, n, history, self.env.history.shape[-1])
         self._valid = torch.zeros(t, n, dtype=torch.bool)
@@ -108,7 +127,7 @@ class Trainer:
                 self._data_inputs, cfg.disc.steps_per_iter, self.generator).items()})
         upd = tic() - t3
         self.iteration += 1
-        self.samples += cfg.num_steps * env.num_envs
+        self.samples += cfg.num_steps * env.num_envs * self.world  # all ranks' samples
         for k, v in (("physics", phys), ("inference", infer), ("update", upd)):
             self.timing[k] += v
         if finished:
@@ -147,8 +166,9 @@ class Trainer:
                 out[f"reward/style_{k}"] = float(v.mean())
         style = torch.where(self._valid, style, torch.zeros_like(style))
         storage.set_rewards(self.weighting.combine(task, style).to(storage.rewards))
-        mean_task = float(self._task_r.mean()) if task is not None else None
-        self.weighting.update(mean_task, float(style.mean()))
+        # the means over all ranks, so that every rank's weighting moves alike
+        means = distributed.all_mean(torch.stack([self._task_r.mean(), style.mean()]))
+        self.weighting.update(float(means[0]) if task is not None else None, float(means[1]))
         out["reward/style"] = float(style.mean())
         out["reward/task"] = float(self._task_r.mean())
         out["reward/total"] = float(storage.rewards.mean())
