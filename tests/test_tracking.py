@@ -15,7 +15,7 @@ from motionprior.env import rewards as Rw
 from motionprior.env import rotations as R
 from motionprior.env.imitation import EnvConfig, ImitationEnv, reference_state
 from motionprior.env.rewards import centre_of_mass, rotation_angle, tracking_reward
-from motionprior.env.tracking import ReferenceTracker, anchor, frame_dim, relative_frame
+from motionprior.env.tracking import ReferenceTracker, frame_dim, relative_frame, shifted
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary
 from motionprior.sim.kinematics import motion_qpos, motion_qvel, with_kinematics
@@ -100,14 +100,27 @@ def test_joint_rotations_compose_a_ball_joints_hinges_as_the_simulator_does(libr
         assert float(rotation_angle(q[i, chest].double(), rel)) < 1e-5
 
 
-def test_centre_of_mass_velocity_is_the_finite_difference_under_the_anchor(library):
+def _turned(state, yaw: torch.Tensor, shift: torch.Tensor):
+    """`state` rotated by `yaw` (N,) about the vertical through the origin, then shifted."""
+    q = R.yaw_quat(yaw)
+
+    def rot(p: torch.Tensor) -> torch.Tensor:  # (N, K, 3)
+        return R.quat_rotate(q[:, None].expand(-1, p.shape[1], -1), p)
+
+    out = F.KinState(rot(state.root_pos[:, None])[:, 0], R.quat_mul(q, state.root_quat),
+                     R.quat_rotate(q, state.root_lin_vel), R.quat_rotate(q, state.root_ang_vel),
+                     state.joint_pos, state.joint_vel, rot(state.key_pos))
+    return shifted(out, shift)
+
+
+def test_centre_of_mass_velocity_is_the_finite_difference_without_the_anchor_shift(library):
     tracker = ReferenceTracker(library, 2, torch.device("cpu"))
     tracker.reset(np.arange(2), np.zeros(2, dtype=np.int64), np.zeros(2))
     tracker.start_com(np.arange(2), torch.zeros(2, 3), torch.zeros(2, 3))
-    tracker.yaw[1] = np.pi / 2  # world 1's reference turned a quarter to the left
-    step = torch.tensor([[0.1, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    tracker.shift[1] = torch.tensor([3.0, -2.0])  # world 1 re-anchored since: not a motion
+    step = torch.tensor([[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]])
     vel, ref_vel = tracker.com_velocities(step, step, 0.1)
-    torch.testing.assert_close(vel, torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))
+    torch.testing.assert_close(vel, torch.tensor([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
     torch.testing.assert_close(ref_vel, torch.tensor([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
     vel, _ = tracker.com_velocities(step, step, 0.1)  # standing still since
     torch.testing.assert_close(vel, torch.zeros(2, 3))
@@ -122,7 +135,7 @@ def test_reanchor_moves_only_worlds_entering_a_new_cycle(library):
     raw, bodies = _raw(library, times)
     yaw, shift = torch.tensor([0.4, -0.3, 0.2]), torch.tensor([[0.5, -0.2], [1.0, 1.0],
                                                                [-1.0, 0.3]])
-    sim = anchor(raw, yaw, shift)  # the character: turned and displaced
+    sim = _turned(raw, yaw, shift)  # the character: turned and displaced
     assert list(tracker.reanchor(sim, raw, clips, times)) == [0]
     ref = tracker.anchored(raw)
     torch.testing.assert_close(ref.root_pos[0, :2], sim.root_pos[0, :2], atol=1e-5, rtol=0)
@@ -155,7 +168,7 @@ def test_reanchoring_keeps_a_drifting_character_near_its_reference(library):
     for t in times:
         raw, bodies = _raw(library, np.array([t]))
         k = torch.tensor([t / dur], dtype=torch.float32)
-        sim = anchor(raw, 0.0 * k, torch.cat([-0.02 * k, 0.01 * k])[None])
+        sim = shifted(raw, torch.cat([-0.02 * k, 0.01 * k])[None])
         ref = tracker.anchored(raw)
         gaps.append(float((sim.root_pos - ref.root_pos)[0, :2].norm()))
         fixed_gaps.append(float((sim.root_pos - raw.root_pos)[0, :2].norm()))

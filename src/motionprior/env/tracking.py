@@ -23,18 +23,12 @@ from motionprior.env import rotations as R
 from motionprior.motion.library import MotionLibrary
 
 
-def anchor(state: F.KinState, yaw: torch.Tensor, shift: torch.Tensor) -> F.KinState:
-    """`state` rotated by `yaw` (N,) about the vertical through the origin, then moved by
-    `shift` (N, 2) on the ground."""
-    q = R.yaw_quat(yaw)
+def shifted(state: F.KinState, shift: torch.Tensor) -> F.KinState:
+    """`state` moved by `shift` (N, 2) on the ground (orientations and velocities kept)."""
     off = torch.cat([shift, torch.zeros_like(shift[:, :1])], dim=-1)
-
-    def pos(p: torch.Tensor) -> torch.Tensor:  # (N, K, 3)
-        return R.quat_rotate(q[:, None].expand(-1, p.shape[1], -1), p) + off[:, None]
-
-    return F.KinState(pos(state.root_pos[:, None])[:, 0], R.quat_mul(q, state.root_quat),
-                      R.quat_rotate(q, state.root_lin_vel), R.quat_rotate(q, state.root_ang_vel),
-                      state.joint_pos, state.joint_vel, pos(state.key_pos))
+    return F.KinState(state.root_pos + off, state.root_quat, state.root_lin_vel,
+                      state.root_ang_vel, state.joint_pos, state.joint_vel,
+                      state.key_pos + off[:, None])
 
 
 def relative_frame(sim: F.KinState, ref: F.KinState) -> torch.Tensor:
@@ -56,14 +50,13 @@ def frame_dim(layout: F.StateLayout = F.LAYOUT) -> int:
 
 
 class ReferenceTracker:
-    """Per-world anchors (yaw, ground shift) and cycle counters of the tracked reference.
+    """Per-world anchors (ground shifts) and cycle counters of the tracked reference.
 
     `anchored(raw)` gives the anchored reference states;
     `reanchor` moves the anchors of worlds whose looping clip began a new cycle."""
 
     def __init__(self, library: MotionLibrary, num_envs: int, device: torch.device):
         self.library, self.device = library, device
-        self.yaw = torch.zeros(num_envs, device=device)
         self.shift = torch.zeros(num_envs, 2, device=device)
         self.cycle = np.zeros(num_envs, dtype=np.int64)
         # centres of mass one control step ago (character; reference before anchoring), for
@@ -79,7 +72,7 @@ class ReferenceTracker:
         """Worlds `ids` start on their reference (RSI) or at its ground position and heading:
         no anchor."""
         t = torch.as_tensor(ids, device=self.device)
-        self.yaw[t], self.shift[t] = 0.0, 0.0
+        self.shift[t] = 0.0
         self.cycle[ids] = self._cycles(clips, times)
 
     def start_com(self, ids: np.ndarray, com: torch.Tensor, raw_ref_com: torch.Tensor) -> None:
@@ -90,17 +83,17 @@ class ReferenceTracker:
     def com_velocities(self, com: torch.Tensor, raw_ref_com: torch.Tensor, dt: float
                        ) -> tuple[torch.Tensor, torch.Tensor]:
         """Centre-of-mass velocities over the last step of the character and of the reference
-        (its raw velocity turned by the anchor, which moves the reference rigidly); the
-        current centres become the previous ones."""
+        (from its raw positions: a re-anchoring shift is not a motion); the current centres
+        become the previous ones."""
         vel = (com - self.prev_com) / dt
-        ref_vel = R.quat_rotate(R.yaw_quat(self.yaw), (raw_ref_com - self.prev_ref_com) / dt)
+        ref_vel = (raw_ref_com - self.prev_ref_com) / dt
         self.prev_com, self.prev_ref_com = com.clone(), raw_ref_com.clone()
         return vel, ref_vel
 
     def anchored(self, raw: F.KinState, ids: np.ndarray | None = None) -> F.KinState:
         """`raw` reference states (of all worlds, or of worlds `ids`) under their anchors."""
         sel = slice(None) if ids is None else torch.as_tensor(ids, device=self.device)
-        return anchor(raw, self.yaw[sel], self.shift[sel])
+        return shifted(raw, self.shift[sel])
 
     def reanchor(self, sim: F.KinState, raw: F.KinState, clips: np.ndarray,
                  times: np.ndarray) -> np.ndarray:
@@ -111,17 +104,18 @@ class ReferenceTracker:
         self.cycle = np.maximum(self.cycle, now)
         if len(ids):
             t = torch.as_tensor(ids, device=self.device)
-            turned = R.quat_rotate(R.yaw_quat(self.yaw[t]), raw.root_pos[t])
-            self.shift[t] = sim.root_pos[t, :2] - turned[:, :2]
+            self.shift[t] = sim.root_pos[t, :2] - raw.root_pos[t, :2]
         return ids
 
     def state_dict(self) -> dict[str, torch.Tensor]:
-        return {"yaw": self.yaw.clone(), "shift": self.shift.clone(),
+        return {"shift": self.shift.clone(),
                 "cycle": torch.from_numpy(self.cycle.copy()), "prev_com": self.prev_com.clone(),
                 "prev_ref_com": self.prev_ref_com.clone()}
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
-        self.yaw = state["yaw"].clone().to(self.device)
+        if "yaw" in state:
+            raise ValueError("the checkpoint's tracking state turned its reference to the "
+                             "character's heading every cycle (before issue 12's fix): retrain")
         self.shift = state["shift"].clone().to(self.device)
         self.cycle = state["cycle"].numpy().copy()
         if "prev_com" not in state:
