@@ -121,9 +121,10 @@ def _validate(args: CompareArgs, variants: list[str]) -> str | None:
                 "add amp-data to --variants")
     try:
         parse_budget(args.budget)
-        build_library(args.motion)
-        if args.dataset:
-            build_library(args.dataset)
+        if not args.report_only:  # a report needs the runs' artifacts, not the clips
+            build_library(args.motion)
+            if args.dataset:
+                build_library(args.dataset)
     except (ValueError, MotionFileError) as e:
         return str(e)
     return None

@@ -81,7 +81,8 @@ def walks(entry: dict) -> bool:
     return "fall_rate" not in entry or entry["fall_rate"]["mean_ci95"][0] < NO_WALK
 
 
-def summarise(results: list[dict], primary: str = "dtw_pose_error_m") -> dict[str, dict]:
+def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m"
+              ) -> dict[str, dict]:
     keys = [k for k, _ in metric_keys(results, primary)]
     out: dict[str, dict] = {}
     for variant in dict.fromkeys(r["variant"] for r in results):
@@ -183,7 +184,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
              "changes to AMP (Adaptive, Hierarchical)?", "",
              f"Budget per run: {args.budget}; {args.seeds} seed(s); final checkpoint (last.pt) "
              f"evaluated on {args.episodes} episodes, {args.seconds:g} s cap, deterministic "
-             f"policy, evaluation seed 1234. Primary metric: {dict(keys)[primary]}.",
+             f"policy, evaluation seed 1234. Primary metric: {dict(keys)[primary]}; pose errors "
+             "in the heading frame unless marked 'world axes'.",
+             *(["The tracking arm imitates the clip without a task (its reference fixes the "
+                "path, so it cannot follow heading commands); it has no task metrics."]
+               if "tracking" in args.variants and args.task == "heading" else []),
              *_setup(results), ""]
     if remaining:
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
