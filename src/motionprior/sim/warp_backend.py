@@ -13,6 +13,8 @@ does a world MuJoCo C reset.
 
 from __future__ import annotations
 
+import contextlib
+
 import mujoco
 import numpy as np
 import torch
@@ -55,6 +57,10 @@ class WarpBackend:
         self._xpos, self._sensor = view(d.xpos), view(d.sensordata)
         self._warm, self._time = view(d.qacc_warmstart), view(d.time)
         self._tdev = self._qpos.device
+        # on a GPU warp launches on torch's current stream, so that the torch writes into the
+        # shared arrays (ctrl, resets) are ordered before the kernels that read them
+        self._stream = (wp.stream_from_torch(torch.cuda.current_stream(self._tdev))
+                        if self.device.is_cuda else None)
         self._graph = None
         self._diverged = np.zeros(num_envs, dtype=bool)
         self.set_state(np.arange(num_envs), np.tile(model.qpos0, (num_envs, 1)),
@@ -66,8 +72,15 @@ class WarpBackend:
     def _put(self, x: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.asarray(x), dtype=torch.float32, device=self._tdev)
 
+    def _launching(self) -> contextlib.ExitStack:
+        stack = contextlib.ExitStack()
+        stack.enter_context(self._wp.ScopedDevice(self.device))
+        if self._stream is not None:
+            stack.enter_context(self._wp.ScopedStream(self._stream))
+        return stack
+
     def _forward(self) -> None:
-        with self._wp.ScopedDevice(self.device):
+        with self._launching():
             self._mjw.forward(self.m, self.d)
 
     def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
@@ -84,7 +97,7 @@ class WarpBackend:
 
     def _substeps(self) -> None:
         wp = self._wp
-        with wp.ScopedDevice(self.device):
+        with self._launching():
             if self._graph is not None:
                 wp.capture_launch(self._graph)
                 return
@@ -115,7 +128,8 @@ class WarpBackend:
         """The same launches with the same targets and no other Python work (benchmarks)."""
         self._ctrl[:] = self._put(targets)
         self._substeps()
-        self._wp.synchronize_device(self.device)
+        if self.device.is_cuda:
+            torch.cuda.synchronize(self._tdev)
 
     def get_rows(self) -> dict[str, np.ndarray]:
         """Everything the next step depends on, for exact checkpoint/resume (float64 copies)."""
