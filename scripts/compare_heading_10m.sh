@@ -12,6 +12,7 @@ MP=${MOTIONPRIOR:-.venv/bin/motionprior}
 OUT=${COMPARE_OUT:-results/compare/heading-10m}  # e.g. main's folder when run from a worktree
 # the custom dataset is derived data (CMU captures from ../shared): rebuilt, never committed
 if [[ " $* " != *" --report-only "* && ! -f runs/cmu_walks.npz ]]; then
+  mkdir -p runs
   "$MP" data build configs/datasets/cmu_walks.yaml -o runs/cmu_walks.npz
 fi
 exec "$MP" compare \
