@@ -206,8 +206,9 @@ def bench_train(args: TrainBench) -> int:
             trainer.iterate()
         wall = time.perf_counter() - tic
     samples = args.iterations * args.num_steps * args.num_envs
-    # all ranks together: their samples over the slowest rank's time; their replays run
-    # side by side (the all-reduce before them lines them up)
+    # all ranks together: their samples over the ranks' mean time (the collectives in every
+    # update keep them within one iteration of each other); their replays run side by side
+    # (the all-reduce before them lines them up)
     wall = float(distributed.all_sum(torch.tensor(wall)).item()) / world
     train_sps = world * samples / wall
     distributed.all_sum(torch.zeros(1))

@@ -101,14 +101,14 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
         if len(b) >= 2:
             pairs.append((b, _reference_bodies(library.motions[int(clip)], t0, len(b), env.dt)))
     for tag, f in (("", lambda x: x), ("local_", local)):
-        scored = [(f(b), f(r)) for b, r in pairs]
+        runs = [f(b) for b, _ in pairs]
+        scored = [(b, f(r)) for b, (_, r) in zip(runs, pairs, strict=True)]
         out[f"{tag}pose_error_m"] = (float(np.mean([pose_error(b, r) for b, r in scored]))
                                      if scored else float("nan"))
         out[f"dtw_{tag}pose_error_m"] = (float(np.mean([dtw_pose_error(b, r)
                                                         for b, r in scored]))
                                          if scored else float("nan"))
         for name, ref in (references or {}).items():
-            runs = [f(b) for b in bodies if len(b) >= 2]
             if ref.loop:
                 vals = [dtw_pose_error(b, f(_reference_bodies(ref, 0.0, len(b), env.dt)))
                         for b in runs]

@@ -40,7 +40,7 @@ class RunningNorm(nn.Module):
         if self.frozen:
             return
         x = x.reshape(-1, *self.shape).to(self.mean.device, torch.float64)
-        if x.shape[0] == 0 and not distributed.active():
+        if x.shape[0] == 0 and not distributed.active():  # (an empty var() warns)
             return
         n, batch_mean, batch_var = distributed.moments(x)  # every rank's rows together
         if n == 0:

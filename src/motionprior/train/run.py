@@ -139,11 +139,8 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
     if lead:
         (out / "config.yaml").write_text(config_to_yaml(cfg))
         write_provenance(out / "provenance.json", provenance()["segments"])
-        _loop(cfg, trainer, out, progress, save, lambda: elapsed0 + time.time() - start,
-              best, SummaryWriter(str(out / "tb")))
-    else:
-        _loop(cfg, trainer, out, False, save, lambda: elapsed0 + time.time() - start, best,
-              None)
+    _loop(cfg, trainer, out, progress and lead, save, lambda: elapsed0 + time.time() - start,
+          best, SummaryWriter(str(out / "tb")) if lead else None)
     save(out / "last.pt")
     if lead:
         # the slim deployable policy: the best checkpoint when evaluations chose one
@@ -195,7 +192,7 @@ def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, e
                 f"r_S {m['reward/style']:.2f}"))
             if reached:
                 if lead:
-                        print(f"stop: DTW {m['eval/dtw_local_pose_error_m']:.4f} m <= "
+                    print(f"stop: DTW {m['eval/dtw_local_pose_error_m']:.4f} m <= "
                           f"{cfg.stop_at_dtw} m with no falls at {trainer.samples:,} samples")
                 break
     if lead:

@@ -7,7 +7,6 @@ discriminator update from the replay buffer and motion-library windows; weightin
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import replace
 
@@ -17,7 +16,7 @@ import torch
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
-from motionprior.env.imitation import ImitationEnv, data_windows
+from motionprior.env.imitation import ImitationEnv, _usable_cores, data_windows
 from motionprior.env.tasks import make_task
 from motionprior.motion.library import MotionLibrary
 from motionprior.nn import distributed
@@ -59,9 +58,8 @@ class Trainer:
         history = max([s.window for s in self.inputs] + [2])
         env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
         if self.world > 1 and env_cfg.nthread == 0:  # this machine's cores split between ranks
-            usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-                else os.cpu_count() or 1
-            env_cfg = replace(env_cfg, nthread=max(1, usable // distributed.local_world_size()))
+            env_cfg = replace(env_cfg, nthread=max(1, _usable_cores()
+                                                   // distributed.local_world_size()))
         self.env = ImitationEnv(env_cfg, library, seed=seed, device=self.device)
         self.generator = torch.Generator().manual_seed(seed + 1)
         self.weighting = weighting_for(cfg)
