@@ -101,7 +101,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                 "samples": 1000, "wall_clock_s": 60.0}
 
     results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
-               run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9)]
+               run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9),
+               run("hierarchical", 0, 0.045, 0.0), run("hierarchical", 1, 0.055, 0.0)]
+    results[0]["best"] = {"dtw_local_pose_error_m": 0.0412, "fall_rate": 0.0}
     for seed, second in ((0, 0.04), (1, 0.06)):  # amp's periodic evaluations
         folder = tmp_path / f"amp{seed}"
         folder.mkdir()
@@ -128,6 +130,42 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "0.1950 m higher than amp (95% CI -0.4435 to +0.8335 m), p = 0.333" in text
     assert "not distinguishable from amp" in against["tracking"]
     assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
+    # tracking's seeds all lie above amp's; hierarchical's interleave with them
+    assert "every seed on the same side of every amp seed" in against["tracking"]
+    assert "every seed on the same side" not in against["hierarchical"]
+    per_run = {line.split("|")[1].strip(): line for line in text.split("### Per run")[1]
+               .splitlines() if line.startswith("| ")}
+    assert "| 0.0500 | 0.0000 | 0.0412 | 0.0000 |" in per_run["amp-s0"]
+    assert "| 0.0600 | 0.1000 | – | – |" in per_run["amp-s1"]
     assert "| 2.5M; 2/2 |" in against["amp"]  # seed 0 at 2M, seed 1 at 3M
     assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
+
+
+def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path,
+                                                                  capsys) -> None:
+    import threading
+
+    from motionprior.cli.compare_cmd import git_commit
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True,
+                              text=True, check=True).stdout
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.org")
+    git("config", "user.name", "t")
+    (tmp_path / ".gitignore").write_text("*.pt\n")
+    run = tmp_path / "runs" / "amp-s0"
+    run.mkdir(parents=True)
+    (run / "eval.json").write_text("{}")
+    (run / "last.pt").write_bytes(b"x")
+    lock = tmp_path / ".git" / "index.lock"  # another git command holds the index
+    lock.write_text("")
+    threading.Timer(0.5, lock.unlink).start()
+    git_commit([run], "amp-s0 finished")
+    assert git("log", "--format=%s").split("\n")[0] == "amp-s0 finished"
+    assert git("ls-files").split() == ["runs/amp-s0/eval.json"]
+    git_commit([run], "again")  # nothing new: no commit, no warning
+    assert "warning" not in capsys.readouterr().err
+    assert git("rev-list", "--count", "HEAD").strip() == "1"

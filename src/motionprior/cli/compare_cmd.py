@@ -93,8 +93,22 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
                                                          nthread=args.nthread))
 
 
+def _git(git: list[str], *args: str):
+    """Run a git command, waiting out another git command that holds the index."""
+    import subprocess
+    import time
+
+    for attempt in range(10):
+        done = subprocess.run([*git, *args], capture_output=True, text=True)
+        if done.returncode == 0 or "index.lock" not in done.stderr:
+            return done
+        time.sleep(1.0 + attempt)
+    return done
+
+
 def git_commit(paths: list[Path], message: str) -> None:
-    """Commit `paths` (git's ignore rules keep checkpoints out) in their repository."""
+    """Commit `paths` (git's ignore rules keep checkpoints out) in their repository. A failure
+    is a warning: the finished run stays on disk and the comparison goes on."""
     import subprocess
 
     where = paths[0].resolve().parent
@@ -102,10 +116,13 @@ def git_commit(paths: list[Path], message: str) -> None:
                          capture_output=True, text=True)
     if top.returncode != 0:
         raise ValueError(f"--commit: {where} is not inside a git repository")
-    subprocess.run(["git", "-C", top.stdout.strip(), "add", "--", *map(str, paths)],
-                   check=True)
-    subprocess.run(["git", "-C", top.stdout.strip(), "commit", "-q", "-m", message, "--",
-                    *map(str, paths)], check=False)
+    git, files = ["git", "-C", top.stdout.strip()], list(map(str, paths))
+    done = _git(git, "add", "--", *files)
+    if done.returncode == 0:
+        done = _git(git, "commit", "-q", "-m", message, "--", *files)
+    if done.returncode != 0 and "nothing" not in done.stdout + done.stderr:
+        print(f"warning: committing {paths[0]} failed ({done.stderr.strip()}); commit it by "
+              "hand", file=sys.stderr)
 
 
 def _validate(args: CompareArgs, variants: list[str]) -> str | None:

@@ -100,7 +100,7 @@ def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m"
         if variant != "amp" and base and primary in entry:
             a, b = entry[primary]["values"], base["values"]
             entry["vs_amp"] = {"diff_ci95": welch_diff_ci95(a, b), "p": permutation_p(a, b),
-                               "hedges_g": hedges_g(a, b)}
+                               "hedges_g": hedges_g(a, b), "separated": separated(a, b)}
     return out
 
 
@@ -115,9 +115,17 @@ def verdict(variant: str, entry: dict) -> str:
     interval = (f" (95% CI {diff - half:+.4f} to {diff + half:+.4f} m)"
                 if math.isfinite(half) else "")
     real = v["p"] < 0.05 and math.isfinite(half) and abs(diff) > half
+    apart = ("; every seed on the same side of every amp seed" if v.get("separated") and
+             not real else "")
     return (f"{flag}{abs(diff):.4f} m {word} than amp{interval}, p = {v['p']:.3f}, "
-            f"g = {v['hedges_g']:+.2f}: "
+            f"g = {v['hedges_g']:+.2f}{apart}: "
             + ("a real difference at this budget" if real else "not distinguishable from amp"))
+
+
+def separated(a: list[float], b: list[float]) -> bool:
+    """All of `a` below all of `b`, or all above: the strongest ordering seeds can show (with
+    3 a side it is exactly the permutation test's smallest p, 0.1)."""
+    return max(a) < min(b) or min(a) > max(b)
 
 
 def _curves(results: list[dict], key: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -170,6 +178,23 @@ def _setup(results: list[dict]) -> list[str]:
             f"{', '.join(str(c) for c in sorted(cores, key=str)) or 'not recorded'}."]
 
 
+def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
+    """Every run's own numbers: the final checkpoint and, labelled, the run's best.pt (chosen
+    on the periodic evaluations' seed, evaluated on the final evaluation's)."""
+    def cell(d: dict | None, key: str) -> str:
+        return f"{d[key]:.4f}" if d and key in d else "–"
+
+    lines = ["### Per run", "", f"Primary metric: {label}.", "",
+             "| run | samples | last.pt: primary | last.pt: fall rate | best.pt: primary | "
+             "best.pt: fall rate |", "| --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        best = r.get("best")
+        lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
+                     f"{cell(r, primary)} | {cell(r, 'fall_rate')} | {cell(best, primary)} | "
+                     f"{cell(best, 'fall_rate')} |")
+    return [*lines, ""]
+
+
 def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> None:
     out: Path = args.out
     references = tuple(getattr(args, "reference", ()) or ())
@@ -189,6 +214,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
              *(["The tracking arm imitates the clip without a task (its reference fixes the "
                 "path, so it cannot follow heading commands); it has no task metrics."]
                if "tracking" in args.variants and args.task == "heading" else []),
+             *([f"Evaluation references: training clip {args.motion}; "
+                + ", ".join(f"{reference_name(r)}" + (" (primary)" if i == 0 else "")
+                            for i, r in enumerate(references)) + "."] if references else []),
+             *([f"The amp-data arm trains on {args.dataset}; its 'training clip' columns are "
+                f"against {args.motion} like every other arm's."] if args.dataset else []),
              *_setup(results), ""]
     if remaining:
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
@@ -211,7 +241,9 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     lines += ["", "Against amp: difference of means with its 95% Welch interval, an exact "
               "two-sided permutation p over all relabellings of the per-seed values (with 3 "
               "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
-              "needs p < 0.05 and an interval that excludes 0.", ""]
+              "needs p < 0.05 and an interval that excludes 0; where every seed of an arm "
+              "lies on one side of every amp seed the line says so.", ""]
+    lines += _per_seed(results, primary, dict(keys)[primary])
     answer = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if answer:
         lines += ["## Answer (generated from the table)", "", *answer, ""]
