@@ -41,3 +41,17 @@ def test_eval_refuses_the_selection_seed(tmp_path: Path) -> None:
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "seed 100 is the seed that selected best.pt" in p.stderr
     assert not (tmp_path / "e.json").exists()
+
+
+def test_eval_markdown_lists_both_frames_and_every_reference() -> None:
+    result = {"checkpoint": "c.pt", "samples": 10, "episodes": 2, "seconds_cap": 1.0,
+              "eval_seed": 1234, "selection_seed": 100, "dtw_pose_error_m": 0.2,
+              "dtw_local_pose_error_m": 0.04, "local_pose_error_m": 0.05,
+              "dtw_pose_error_m/protomotions/amp_humanoid_walk": 0.3,
+              "dtw_local_pose_error_m/protomotions/amp_humanoid_walk": 0.06}
+    table = eval_markdown(result)
+    assert "| DTW pose error vs the training clip, heading frame (m) | 0.0400 |" in table
+    assert "| time-aligned pose error, heading frame (m) | 0.0500 |" in table
+    assert "| DTW pose error vs protomotions/amp_humanoid_walk (m) | 0.3000 |" in table
+    assert ("| DTW pose error vs protomotions/amp_humanoid_walk, heading frame (m) | 0.0600 |"
+            in table)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -14,13 +13,6 @@ from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
 from motionprior.motion.pose_error import dtw_pose_error, heading_frame, pose_error
 from motionprior.sim.kinematics import pose_bodies
-
-
-def reference_name(path: str | Path) -> str:
-    """A reference clip's key in evaluation results (`dtw_pose_error_m/NAME`): its folder and
-    stem (the IsaacGymEnvs and ProtoMotions walks share a file name)."""
-    p = Path(path)
-    return (f"{p.parent.name}/" if p.parent.name else "") + p.stem
 
 
 def rollout_bodies(env: ImitationEnv, act, seconds: float

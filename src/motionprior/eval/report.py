@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionprior.eval.policy_eval import reference_name
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
+from motionprior.motion.io import reference_name
 
 LABELS = {"dtw_local_pose_error_m": "DTW vs training clip (m)",
           "dtw_pose_error_m": "DTW vs training clip, world axes (m)",

@@ -58,6 +58,13 @@ def resolve_motion(name_or_path: str | Path) -> Path:
     raise MotionFileError(path, f"not a file or built-in clip (see motionprior motion list){more}")
 
 
+def reference_name(path: str | Path) -> str:
+    """A reference clip's key in evaluation results (`dtw_pose_error_m/NAME`): its folder and
+    stem (the IsaacGymEnvs and ProtoMotions walks share a file name)."""
+    p = Path(path)
+    return (f"{p.parent.name}/" if p.parent.name else "") + p.stem
+
+
 def load_motion(name_or_path: str | Path) -> Motion:
     """Load any supported clip (file path or built-in name) as a humanoid28 Motion."""
     path = resolve_motion(name_or_path)

@@ -8,8 +8,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from motionprior.env.imitation import ImitationEnv
-from motionprior.eval.policy_eval import evaluate, reference_name
-from motionprior.motion.io import load_motion
+from motionprior.eval.policy_eval import evaluate
+from motionprior.motion.io import load_motion, reference_name
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.data import build_library
@@ -56,6 +56,8 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
 
 ROWS = (("dtw_pose_error_m", "DTW pose error vs the training clip (m)"),
         ("pose_error_m", "time-aligned pose error (m)"),
+        ("dtw_local_pose_error_m", "DTW pose error vs the training clip, heading frame (m)"),
+        ("local_pose_error_m", "time-aligned pose error, heading frame (m)"),
         ("fall_rate", "fall rate"), ("episode_length_s", "mean episode length (s)"),
         ("task_reward", "task reward"))
 
@@ -77,6 +79,8 @@ def eval_markdown(result: dict) -> str:
         if key in result:
             lines.append(f"| {name} | {result[key]:.4f} |")
     for key, v in result.items():
-        if key.startswith("dtw_pose_error_m/"):
-            lines.append(f"| DTW pose error vs {key.split('/', 1)[1]} (m) | {v:.4f} |")
+        for prefix, frame in (("dtw_pose_error_m/", ""), ("dtw_local_pose_error_m/",
+                                                           ", heading frame")):
+            if key.startswith(prefix):
+                lines.append(f"| DTW pose error vs {key[len(prefix):]}{frame} (m) | {v:.4f} |")
     return "\n".join(lines) + "\n"
