@@ -253,8 +253,7 @@ CASES: dict[tuple[str, str], tuple[Writer, str]] = {
     ("manifest", "file_empty"): (_text("m.yaml", "motions:\n  - file: ''\n"), "got str ''"),
     ("manifest", "file_nul"): (_text("m.yaml", 'motions:\n  - file: "wa\\0lk"\n'), "'wa\\x00lk'"),
     ("manifest", "weight_string"): (_text("m.yaml", MANIFEST.replace("0.5", "'0.5'")),
-                                    "motions[1] weight must be a finite non-negative number, got "
-                                    "str"),
+                                    "motions[1]: 'weight' must be a finite number >= 0, got str"),
     ("manifest", "weight_bool"): (_text("m.yaml", MANIFEST.replace("0.5", "true")), "got bool"),
     ("manifest", "weight_negative"): (_text("m.yaml", MANIFEST.replace("0.5", "-1")), "got int -1"),
     ("manifest", "weight_nan"): (_text("m.yaml", MANIFEST.replace("0.5", ".nan")), "got float nan"),

@@ -21,15 +21,13 @@ and the entry.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
-
-import yaml
 
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.io import builtin_clips
 from motionprior.motion.validate import did_you_mean
+from motionprior.motion.yaml_input import check_mapping, finite_number, read_yaml
 
 TOP_KEYS = ("root", "test_fraction", "seed", "body_model", "clips")
 ENTRY_KEYS = ("glob", "file", "weight", "trim", "mirror", "split", "scale", "ground")
@@ -56,32 +54,18 @@ class Manifest:
     body_model: Path | None = None
 
 
-def _number(path: Path, where: str, key: str, value: object, low: float = 0.0) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-            value) or value < low:
-        raise MotionFileError(path, f"{where}: '{key}' must be a finite number >= {low:g}, "
-                              f"got {value!r}")
-    return float(value)
-
-
 def _entry(path: Path, root: Path, i: int, item: object) -> list[ClipSpec]:
     where = f"clips[{i}]"
-    if not isinstance(item, dict):
-        raise MotionFileError(path, f"{where} must be a mapping like {{glob: '*.bvh'}}, got "
-                              f"{type(item).__name__}")
-    for key in item:
-        if key not in ENTRY_KEYS:
-            raise MotionFileError(path, f"{where}: unknown key {key!r}"
-                                  f"{did_you_mean(key, ENTRY_KEYS)}")
+    item = check_mapping(path, where, item, ENTRY_KEYS, "{glob: '*.bvh'}")
     if ("glob" in item) == ("file" in item):
         raise MotionFileError(path, f"{where} needs exactly one of 'glob' and 'file'")
-    weight = _number(path, where, "weight", item.get("weight", 1.0))
+    weight = finite_number(path, where, "weight", item.get("weight", 1.0))
     trim = item.get("trim")
     if trim is not None:
         if not isinstance(trim, list) or len(trim) != 2:
             raise MotionFileError(path, f"{where}: 'trim' must be [start, end] in seconds")
-        start = _number(path, where, "trim start", trim[0])
-        end = None if trim[1] is None else _number(path, where, "trim end", trim[1])
+        start = finite_number(path, where, "trim start", trim[0])
+        end = None if trim[1] is None else finite_number(path, where, "trim end", trim[1])
         if end is not None and end <= start:
             raise MotionFileError(path, f"{where}: 'trim' end {end} is not after its start")
         trim = (start, end)
@@ -93,7 +77,7 @@ def _entry(path: Path, root: Path, i: int, item: object) -> list[ClipSpec]:
         raise MotionFileError(path, f"{where}: 'split' must be train or test, got {split!r}")
     scale = item.get("scale")
     if scale is not None:
-        scale = _number(path, where, "scale", scale, 1e-9)
+        scale = finite_number(path, where, "scale", scale, 1e-9)
     ground = item.get("ground")
     if ground not in (None, "clip", "frame"):
         raise MotionFileError(path, f"{where}: 'ground' must be clip or frame, got {ground!r}")
@@ -115,12 +99,7 @@ def _entry(path: Path, root: Path, i: int, item: object) -> list[ClipSpec]:
 
 def read_dataset_manifest(path: str | Path) -> Manifest:
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise MotionFileError(path, "file not found") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError, ValueError, TypeError) as e:
-        raise MotionFileError(path, f"cannot read YAML ({e.__class__.__name__})") from None
+    data = read_yaml(path)
     if not isinstance(data, dict):
         raise MotionFileError(path, "a dataset manifest is a mapping with a 'clips' list")
     for key in data:
@@ -132,7 +111,7 @@ def read_dataset_manifest(path: str | Path) -> Manifest:
     root = (path.parent / root).resolve()
     if not root.is_dir():
         raise MotionFileError(path, f"'root' {root} is not a folder")
-    fraction = _number(path, "manifest", "test_fraction", data.get("test_fraction", 0.0))
+    fraction = finite_number(path, "manifest", "test_fraction", data.get("test_fraction", 0.0))
     if fraction >= 1:
         raise MotionFileError(path, "'test_fraction' must be below 1")
     seed = data.get("seed", 0)

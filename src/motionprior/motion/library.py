@@ -6,17 +6,16 @@ Pure data code: it never imports the simulator. Clips must carry forward kinemat
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
 
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion, blend_frames, frame_arrays
 from motionprior.motion.validate import did_you_mean
+from motionprior.motion.yaml_input import check_mapping, finite_number, read_yaml
 
 
 class MotionLibrary:
@@ -80,16 +79,7 @@ def read_manifest(path: str | Path) -> list[tuple[str, float]]:
     and not every weight is 0. Relative file paths are resolved against the manifest's folder.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise MotionFileError(path, "file not found") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise MotionFileError(path, f"cannot read file ({e.__class__.__name__})") from None
-    except yaml.YAMLError as e:
-        raise MotionFileError(path, f"invalid YAML ({e.__class__.__name__})") from None
-    except (ValueError, TypeError, RecursionError) as e:  # e.g. a date like 2020-13-45
-        raise MotionFileError(path, f"invalid YAML ({e.__class__.__name__}: {e})") from None
+    data = read_yaml(path)
     if not isinstance(data, dict):
         got = "an empty file" if data is None else f"a {type(data).__name__}"
         raise MotionFileError(path, f"manifest must be a mapping with a 'motions' list, got {got}")
@@ -111,23 +101,14 @@ def read_manifest(path: str | Path) -> list[tuple[str, float]]:
 
 def _manifest_entry(path: Path, i: int, item: object) -> tuple[str, float]:
     where = f"motions[{i}]"
-    if not isinstance(item, dict):
-        raise MotionFileError(path, f"{where} must be a mapping like {{file: walk, weight: 1}}, "
-                              f"got {type(item).__name__} {item!r:.40}")
-    for key in item:
-        if key not in _ENTRY_KEYS:
-            raise MotionFileError(path, f"{where}: unknown key {key!r}"
-                                  f"{did_you_mean(key, _ENTRY_KEYS)}; entries have file, weight")
+    item = check_mapping(path, where, item, _ENTRY_KEYS, "{file: walk, weight: 1}",
+                         "; entries have file, weight")
     if "file" not in item:
         raise MotionFileError(path, f"{where} needs a 'file' entry")
     f = item["file"]
     if not isinstance(f, str) or not f.strip() or "\0" in f:
         raise MotionFileError(path, f"{where} file must be a non-empty path or clip name, got "
                               f"{type(f).__name__} {f!r:.40}")
-    weight = item.get("weight", 1.0)
-    if (isinstance(weight, bool) or not isinstance(weight, (int, float))
-            or not math.isfinite(weight) or weight < 0):
-        raise MotionFileError(path, f"{where} weight must be a finite non-negative number, got "
-                              f"{type(weight).__name__} {weight!r:.40}")
+    weight = finite_number(path, where, "weight", item.get("weight", 1.0))
     resolved = path.parent / f
     return (str(resolved) if resolved.exists() else f, float(weight))
