@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from motionprior.cli.compare_cmd import parse_budget
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
@@ -57,6 +58,12 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert "not distinguishable from amp" in report
     assert (out / "runs" / "amp-s0" / "eval_best.json").exists() == (
         out / "runs" / "amp-s0" / "best.pt").exists()
+    # the evaluated policy is kept small for the commit: the last checkpoint's weights
+    final = torch.load(out / "runs" / "amp-s0" / "final_policy.pt", weights_only=True)
+    last = torch.load(out / "runs" / "amp-s0" / "last.pt", weights_only=True)
+    assert final["format"] == "motionprior-policy" and final["trainer"]["samples"] == 512
+    assert all(torch.equal(v, last["trainer"]["ppo"]["policy"][k])
+               for k, v in final["trainer"]["ppo"]["policy"].items())
 
     # a fresh machine's view: the report from finished runs only, the rest listed
     p = subprocess.run(CLI + [*args[:-6], "--seeds", "3", "--report-only", "--episodes", "2",

@@ -52,9 +52,14 @@ class CompareArgs:
     """Simulation threads per run (0: all usable cores)."""
     commit: bool = False
     """git-commit each finished run's small artifacts (config, metrics, evaluations,
-    provenance, policy.pt) and the report, so a fresh clone continues with the rest."""
+    provenance, policy.pt from best.pt, final_policy.pt from last.pt) and the report, so a
+    fresh clone continues with the rest."""
     report_only: bool = False
     """Train nothing: write the report from the finished runs (listing the remaining ones)."""
+
+
+FINAL_POLICY = "final_policy.pt"
+"""A finished run's last.pt as a slim policy: what eval.json measured."""
 
 
 def parse_budget(text: str) -> tuple[float, int]:
@@ -152,6 +157,7 @@ def main(argv: list[str]) -> int:
     policy (and best.pt, labelled) with the same evaluator, and write report.md, results.json
     and learning curves. Resumable: finished runs (an eval.json) are skipped, interrupted ones
     resumed from last.pt where this machine has it, else restarted."""
+    from motionprior.train.checkpoint import export_policy
     from motionprior.train.evaluation import evaluate_checkpoint
     from motionprior.train.run import resume_training, run_training
 
@@ -192,6 +198,8 @@ def main(argv: list[str]) -> int:
                                     motion_override=args.motion)
             evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds, references,
                                 done, motion_override=args.motion)
+            # the evaluated policy, small enough to commit (policy.pt is best.pt's)
+            export_policy(run / "last.pt", run / FINAL_POLICY)
             if args.commit:
                 git_commit([run], f"compare {args.out.name}: {run.name} finished")
         entry = {"variant": variant, "seed": seed, "run": str(run),
