@@ -105,6 +105,7 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
         return {"variant": variant, "seed": seed, "run": str(tmp_path / f"{variant}{seed}"),
                 "dtw_local_pose_error_m": dtw, "local_pose_error_m": dtw,
                 "dtw_pose_error_m": 9.0, "fall_rate": fall,
+                "dtw_local_pose_error_m/walk": dtw, "dtw_local_pose_error_m/other/walk2": 0.7,
                 "samples": 1000, "wall_clock_s": 60.0}
 
     results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
@@ -124,6 +125,10 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     write_report(args, results, remaining=("amp-s2",))
     text = (tmp_path / "report.md").read_text()
     table, versus = text.split("| arm | against amp")
+    table, world = table.split("Secondary, the AMP formula's world axes")
+    assert "| 9.000 ± 0.000 |" in world and "9.000" not in table  # dtw_pose_error_m
+    # a reference that is the training clip repeats "DTW vs training clip": left out
+    assert "DTW vs walk " not in text and "| DTW vs other/walk2 (m) |" in table
     rows = {line.split("|")[1].strip(): line for line in table.splitlines()
             if line.startswith("| ")}
     against = {line.split("|")[1].strip(): line for line in versus.splitlines()
@@ -144,9 +149,11 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                .splitlines() if line.startswith("| ")}
     assert "| 0.0500 | 0.0000 | 0.0412 | 0.0000 |" in per_run["amp-s0"]
     assert "| 0.0600 | 0.1000 | – | – |" in per_run["amp-s1"]
-    assert "| 2.5M; 2/2 |" in against["amp"]  # seed 0 at 2M, seed 1 at 3M
+    # fall-free and <= 0.10 m at 1M on both seeds; 0.05 m: seed 0 at 2M, seed 1 at 3M
+    assert "| 1.0M; 2/2 | 1.0M; 2/2 | 2.5M; 2/2 |" in against["amp"]
     assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
+    assert (tmp_path / "fall_rate.png").stat().st_size > 0
 
 
 def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path,

@@ -24,6 +24,8 @@ RATES = {"fall_rate"}  # bounded in [0, 1]: their intervals are clipped to it
 NO_WALK = 0.5
 """An arm whose mean fall rate is at least this did not learn to walk at the budget."""
 THRESHOLD_M = 0.05
+REACH = (("walk", math.inf), ("0.10", 0.10), ("0.05", THRESHOLD_M))
+"""Milestones of the periodic evaluations: the first without falls, then DTW thresholds."""
 
 
 PERIODIC = "eval/dtw_local_pose_error_m"
@@ -45,24 +47,34 @@ def _label(key: str) -> str:
     return f"DTW vs {key.split('/', 1)[-1]}{frame} (m)"
 
 
-def metric_keys(results: list[dict], primary: str) -> list[tuple[str, str]]:
+def metric_keys(results: list[dict], primary: str, training: str = ""
+                ) -> list[tuple[str, str]]:
+    """The reported metrics, primary first; a reference named like the training clip
+    (`training`) is left out: "DTW vs training clip" already measures it."""
     present = {k for r in results for k in r}
-    refs = sorted(k for k in present if k.startswith("dtw_local_pose_error_m/"))
-    keys = [primary] + [k for k in ("dtw_local_pose_error_m", *refs) if k != primary]
-    keys += [k for k in ("local_pose_error_m", "fall_rate", "task_reward",
-                         "heading_speed_error_mps", "heading_direction_error_rad",
-                         "dtw_pose_error_m", *(k.replace("_local", "") for k in refs),
-                         "pose_error_m") if k in present]
+    refs = sorted(k for k in present if k.startswith("dtw_local_pose_error_m/")
+                  and k != f"dtw_local_pose_error_m/{training}")
+    dtw = [primary] + [k for k in ("dtw_local_pose_error_m", *refs) if k != primary]
+    keys = dtw + [k for k in ("local_pose_error_m", "fall_rate", "task_reward",
+                              "heading_speed_error_mps", "heading_direction_error_rad",
+                              *(k.replace("_local", "") for k in dtw), "pose_error_m")
+                  if k in present]
     return [(k, _label(k)) for k in keys]
 
 
+def world_axes(key: str) -> bool:
+    """A pose error in the AMP formula's world axes (not the heading frame)."""
+    return "pose_error_m" in key and "local" not in key
+
+
 def samples_to(run: Path, threshold: float = THRESHOLD_M) -> int | None:
-    """Samples at the first periodic evaluation with DTW <= threshold and no falls."""
+    """Samples at the first periodic evaluation with DTW <= threshold and no falls
+    (threshold inf: the first without falls)."""
     log = run / "metrics.jsonl"
     if not log.exists():
         return None
     for d in map(json.loads, log.read_text().splitlines()):
-        if d.get(PERIODIC, math.inf) <= threshold and d.get("eval/fall_rate") == 0:
+        if d.get(PERIODIC, math.nan) <= threshold and d.get("eval/fall_rate") == 0:
             return int(d["samples"])
     return None
 
@@ -81,15 +93,16 @@ def walks(entry: dict) -> bool:
     return "fall_rate" not in entry or entry["fall_rate"]["mean_ci95"][0] < NO_WALK
 
 
-def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m"
-              ) -> dict[str, dict]:
-    keys = [k for k, _ in metric_keys(results, primary)]
+def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m",
+              training: str = "") -> dict[str, dict]:
+    keys = [k for k, _ in metric_keys(results, primary, training)]
     out: dict[str, dict] = {}
     for variant in dict.fromkeys(r["variant"] for r in results):
         rows = [r for r in results if r["variant"] == variant]
         entry: dict = {"seeds": len(rows), "samples": [r.get("samples") for r in rows],
                        "wall_clock_s": [r.get("wall_clock_s") for r in rows],
-                       "samples_to_0.05": [samples_to(Path(r["run"])) for r in rows]}
+                       **{f"samples_to_{name}": [samples_to(Path(r["run"]), t) for r in rows]
+                          for name, t in REACH}}
         for key in keys:
             vals = [float(r[key]) for r in rows if key in r]
             if vals:
@@ -178,6 +191,25 @@ def _setup(results: list[dict]) -> list[str]:
             f"{', '.join(str(c) for c in sorted(cores, key=str)) or 'not recorded'}."]
 
 
+def _table(summary: dict[str, dict], keys: list[tuple[str, str]], samples: bool = False
+           ) -> list[str]:
+    extra = " samples / run |" if samples else ""
+    lines = ["| arm | seeds | " + " | ".join(n for _, n in keys) + " |" + extra,
+             "|" + " --- |" * (len(keys) + 2 + samples)]
+    for variant, e in summary.items():
+        cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–" for k, _ in keys]
+        done = [s for s in e["samples"] if s is not None]
+        lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells) + " |"
+                     + (f" {int(sum(done) / max(len(done), 1)):,} |" if samples else ""))
+    return lines
+
+
+def _reach(values: list[int | None]) -> str:
+    hits = [s for s in values if s is not None]
+    return (f"{statistics.median(hits) / 1e6:.1f}M; {len(hits)}/{len(values)}" if hits
+            else f"–; 0/{len(values)}")
+
+
 def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     """Every run's own numbers: the final checkpoint and, labelled, the run's best.pt (chosen
     on the periodic evaluations' seed, evaluated on the final evaluation's)."""
@@ -199,10 +231,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     out: Path = args.out
     references = tuple(getattr(args, "reference", ()) or ())
     primary = primary_key(references)
-    summary = summarise(results, primary)
+    training = reference_name(args.motion)
+    summary = summarise(results, primary, training)
     (out / "results.json").write_text(json.dumps({"runs": results, "summary": summary},
                                                  indent=2, default=str))
-    keys = metric_keys(results, primary)
+    keys = metric_keys(results, primary, training)
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
              "Question: can walking pose error be reduced by custom training data or by "
@@ -223,21 +256,21 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     if remaining:
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
                   f"{', '.join(remaining)}.", ""]
-    lines += ["| arm | seeds | " + " | ".join(n for _, n in keys) + " | samples / run |",
-              "|" + " --- |" * (len(keys) + 3)]
-    for variant, e in summary.items():
-        cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–" for k, _ in keys]
-        samples = [s for s in e["samples"] if s is not None]
-        lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells)
-                     + f" | {int(sum(samples) / max(len(samples), 1)):,} |")
+    main = [(k, n) for k, n in keys if not world_axes(k)]
+    lines += _table(summary, main, samples=True)
     lines += ["", "Mean ± half-width of the 95% Student-t interval over seeds (fall rate: "
-              "[interval clipped to 0-1]).", "", "| arm | against amp (primary metric) | "
-              "samples to 0.05 m (periodic, median; reached) |", "| --- | --- | --- |"]
+              "[interval clipped to 0-1]). Secondary, the AMP formula's world axes (arms that "
+              "turn on command are scored partly by the direction they face):", ""]
+    lines += _table(summary, [(k, n) for k, n in keys if world_axes(k)])
+    lines += ["", "| arm | against amp (primary metric) | first fall-free periodic "
+              "evaluation | periodic DTW ≤ 0.10 m | periodic DTW ≤ 0.05 m |",
+              "| --- | --- | --- | --- | --- |"]
     for variant, e in summary.items():
-        hits = [s for s in e["samples_to_0.05"] if s is not None]
-        reach = (f"{statistics.median(hits) / 1e6:.1f}M; {len(hits)}/{e['seeds']}" if hits
-                 else f"–; 0/{e['seeds']}")
-        lines.append(f"| {variant} | {verdict(variant, e) or '(the baseline)'} | {reach} |")
+        lines.append(f"| {variant} | {verdict(variant, e) or '(the baseline)'} | "
+                     + " | ".join(_reach(e[f"samples_to_{n}"]) for n, _ in REACH) + " |")
+    lines += ["", "Milestones: samples at the first periodic evaluation (8 episodes, 10 s, "
+              "heading-frame DTW against the training clip) without falls, and without falls "
+              "at or below the DTW threshold; median over the seeds that reached it.", ""]
     lines += ["", "Against amp: difference of means with its 95% Welch interval, an exact "
               "two-sided permutation p over all relabellings of the per-seed values (with 3 "
               "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
@@ -250,6 +283,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     if _plot(_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
              out / "learning_curves.png"):
         lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
+    if _plot(_curves(results, "eval/fall_rate"), "periodic fall rate", out / "fall_rate.png"):
+        lines += ["![periodic fall rate: mean over seeds, band min-max](fall_rate.png)", ""]
     alpha = {v: c for v, c in _curves(results, "weighting/alpha").items() if "adaptive" in v}
     if _plot(alpha, "alpha", out / "alpha.png"):
         lines += ["![alpha of the adaptive arms](alpha.png)", ""]
