@@ -137,6 +137,7 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "did not learn to walk" not in against["amp"]
     # the fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
     assert "0.050 [0.000, 0.685]" in rows["amp"]
+    assert rows["amp"].endswith("| 1,000 | 1 |")  # samples and training minutes per run
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
     # tracking - amp = 0.195 m; Welch: se = sqrt(0.005/2 + 0.00005/2) = 0.0502, df ~ 1 -> t 12.706
     assert "0.1950 m higher than amp (95% CI -0.4435 to +0.8335 m), p = 0.333" in text
@@ -183,3 +184,34 @@ def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path
     git_commit([run], "again")  # nothing new: no commit, no warning
     assert "warning" not in capsys.readouterr().err
     assert git("rev-list", "--count", "HEAD").strip() == "1"
+
+
+def test_answer_names_resolved_changes_and_the_custom_data() -> None:
+    from motionprior.eval.report import answer, summarise
+
+    def runs(variant, values, fall=0.0):
+        return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
+                 "dtw_local_pose_error_m": v, "fall_rate": fall}
+                for i, v in enumerate(values)]
+
+    amp = [0.090, 0.091, 0.092, 0.093, 0.094]
+    results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp])
+               + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090])
+               + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9))
+    summary = summarise(results)
+    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
+    assert "fall rate at most 0.000 on every seed" in text
+    # 5 vs 5 seeds all apart: p = 2/252; interval 0.02 ± 0.0023 m
+    assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0223 to "
+            "-0.0177 m, p = 0.008)") in text
+    assert "adaptive" not in text.split("custom data")[0].split("resolved at this budget")[1]
+    assert "The custom data (amp-data): amp-data (0.2120 m higher" in text
+    assert "Did not learn to walk at this budget: amp-data." in text
+    assert "Interim" not in text
+    del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
+    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    assert ("No change to AMP lowers the error distinguishably from amp; the largest lowering "
+            "is adaptive (0.0008 m lower") in text
+    interim = " ".join(answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3))
+    assert interim.startswith("## Answer  **Interim: 3 run(s) still to run.**")

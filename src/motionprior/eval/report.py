@@ -117,6 +117,66 @@ def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m",
     return out
 
 
+def is_real(v: dict) -> bool:
+    """A difference against amp that this budget and these seeds resolve: p < 0.05 and a
+    95% interval that excludes 0."""
+    diff, half = v["diff_ci95"]
+    return v["p"] < 0.05 and math.isfinite(half) and abs(diff) > half
+
+
+CHANGES = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv")
+"""The arms that change AMP itself (amp-data changes its data, tracking is the baseline)."""
+
+
+def _against(variant: str, entry: dict) -> str:
+    diff, half = entry["vs_amp"]["diff_ci95"]
+    ci = f", 95% CI {diff - half:+.4f} to {diff + half:+.4f} m" if math.isfinite(half) else ""
+    return (f"{variant} ({abs(diff):.4f} m {'lower' if diff < 0 else 'higher'}{ci}, "
+            f"p = {entry['vs_amp']['p']:.3f})")
+
+
+def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
+           remaining: int = 0) -> list[str]:
+    """The answer paragraph, composed from the summary only (no typed numbers)."""
+    amp = summary.get("amp")
+    if not amp or primary not in amp:
+        return []
+    m, h = amp[primary]["mean_ci95"]
+    falls = amp.get("fall_rate", {}).get("values", [])
+    name = label.removesuffix(" (m)")
+    text = [f"**Interim: {remaining} run(s) still to run.**"] if remaining else []
+    text += [f"At {budget} samples per run, amp's {name} is {_fmt(m, h)} m over "
+            f"{amp['seeds']} seed(s)" + (f", fall rate at most {max(falls):.3f} on every seed"
+                                         if falls else "") + "."]
+    changes = [v for v in CHANGES if "vs_amp" in summary.get(v, {})]
+    lower = [v for v in changes if is_real(summary[v]["vs_amp"])
+             and summary[v]["vs_amp"]["diff_ci95"][0] < 0]
+    higher = [v for v in changes if is_real(summary[v]["vs_amp"]) and v not in lower]
+    if lower:
+        text.append("Lower walking pose error than amp, resolved at this budget: "
+                    + "; ".join(_against(v, summary[v]) for v in lower) + ".")
+    elif changes:
+        best = min(changes, key=lambda v: summary[v]["vs_amp"]["diff_ci95"][0])
+        if summary[best]["vs_amp"]["diff_ci95"][0] < 0:
+            text.append("No change to AMP lowers the error distinguishably from amp; the "
+                        f"largest lowering is {_against(best, summary[best])}, within what "
+                        "the seeds resolve.")
+        else:
+            text.append("No change to AMP has a lower mean error than amp.")
+    if higher:
+        text.append("Resolved as higher than amp: "
+                    + "; ".join(_against(v, summary[v]) for v in higher) + ".")
+    if "vs_amp" in summary.get("amp-data", {}):
+        e = summary["amp-data"]
+        text.append("The custom data (amp-data): " + _against("amp-data", e) + ", "
+                    + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
+                    + ".")
+    fallen = [v for v, e in summary.items() if not walks(e)]
+    if fallen:
+        text.append(f"Did not learn to walk at this budget: {', '.join(fallen)}.")
+    return ["## Answer", "", " ".join(text), ""]
+
+
 def verdict(variant: str, entry: dict) -> str:
     """One line on the arm against amp, from its numbers only."""
     flag = "" if walks(entry) else "did not learn to walk at this budget (fall rate ≥ 0.5); "
@@ -127,7 +187,7 @@ def verdict(variant: str, entry: dict) -> str:
     word = "lower" if diff < 0 else "higher"
     interval = (f" (95% CI {diff - half:+.4f} to {diff + half:+.4f} m)"
                 if math.isfinite(half) else "")
-    real = v["p"] < 0.05 and math.isfinite(half) and abs(diff) > half
+    real = is_real(v)
     apart = ("; every seed on the same side of every amp seed" if v.get("separated") and
              not real else "")
     return (f"{flag}{abs(diff):.4f} m {word} than amp{interval}, p = {v['p']:.3f}, "
@@ -193,14 +253,18 @@ def _setup(results: list[dict]) -> list[str]:
 
 def _table(summary: dict[str, dict], keys: list[tuple[str, str]], samples: bool = False
            ) -> list[str]:
-    extra = " samples / run |" if samples else ""
+    """Means over seeds; `samples`: also samples and training minutes per run."""
+    extra = " samples / run | training min / run |" if samples else ""
     lines = ["| arm | seeds | " + " | ".join(n for _, n in keys) + " |" + extra,
-             "|" + " --- |" * (len(keys) + 2 + samples)]
+             "|" + " --- |" * (len(keys) + 2 + 2 * samples)]
     for variant, e in summary.items():
         cells = [_fmt(*e[k]["mean_ci95"], rate=k in RATES) if k in e else "–" for k, _ in keys]
-        done = [s for s in e["samples"] if s is not None]
-        lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells) + " |"
-                     + (f" {int(sum(done) / max(len(done), 1)):,} |" if samples else ""))
+        if samples:
+            done = [x for x in e["samples"] if x is not None]
+            wall = [x for x in e["wall_clock_s"] if x is not None and math.isfinite(x)]
+            cells += [f"{int(sum(done) / max(len(done), 1)):,}",
+                      f"{sum(wall) / len(wall) / 60:.0f}" if wall else "–"]
+        lines.append(f"| {variant} | {e['seeds']} | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -277,9 +341,10 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
               "needs p < 0.05 and an interval that excludes 0; where every seed of an arm "
               "lies on one side of every amp seed the line says so.", ""]
     lines += _per_seed(results, primary, dict(keys)[primary])
-    answer = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
-    if answer:
-        lines += ["## Answer (generated from the table)", "", *answer, ""]
+    lines += answer(summary, primary, dict(keys)[primary], args.budget, len(remaining))
+    against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
+    if against:
+        lines += ["Each arm against amp:", "", *against, ""]
     if _plot(_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
              out / "learning_curves.png"):
         lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
