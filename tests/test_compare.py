@@ -112,6 +112,10 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9),
                run("hierarchical", 0, 0.045, 0.0), run("hierarchical", 1, 0.055, 0.0)]
     results[0]["best"] = {"dtw_local_pose_error_m": 0.0412, "fall_rate": 0.0}
+    results[0]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": False,
+                                              "host_cores": 2, "cpu": "Test CPU @ 2GHz"}]}
+    results[1]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": True,
+                                              "host_cores": 16}]}
     for seed, second in ((0, 0.04), (1, 0.06)):  # amp's periodic evaluations
         folder = tmp_path / f"amp{seed}"
         folder.mkdir()
@@ -143,6 +147,8 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "0.1950 m higher than amp (95% CI -0.4435 to +0.8335 m), p = 0.333" in text
     assert "not distinguishable from amp" in against["tracking"]
     assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
+    assert ("Commits of the runs: abcdef0, abcdef0 (dirty); machines: 2 cores, Test CPU @ 2GHz; "
+            "16 cores, CPU not recorded.") in text
     # tracking's seeds all lie above amp's; hierarchical's interleave with them
     assert "every seed on the same side of every amp seed" in against["tracking"]
     assert "every seed on the same side" not in against["hierarchical"]
@@ -215,3 +221,12 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
             "is adaptive (0.0008 m lower") in text
     interim = " ".join(answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3))
     assert interim.startswith("## Answer  **Interim: 3 run(s) still to run.**")
+
+
+def test_provenance_names_the_machine() -> None:
+    from motionprior.train.provenance import new_segment
+
+    seg = new_segment(0, 0, argv=["motionprior", "train"])
+    assert seg["host_cores"] >= 1 and seg["command"] == ["motionprior", "train"]
+    assert isinstance(seg["cpu"], str) and seg["cpu"].strip()
+    assert seg["commit"] is None or len(seg["commit"]) == 40

@@ -242,13 +242,13 @@ def _plot(curves: dict, ylabel: str, path: Path) -> bool:
 
 
 def _setup(results: list[dict]) -> list[str]:
-    commits, cores = {}, set()
+    commits, hosts = {}, {}
     for r in results:
         for seg in (r.get("provenance") or {}).get("segments") or []:
             commits[str(seg.get("commit"))[:7] + (" (dirty)" if seg.get("dirty") else "")] = 1
-            cores.add(seg.get("host_cores"))
-    return [f"Commits of the runs: {', '.join(commits) or 'not recorded'}; host cores: "
-            f"{', '.join(str(c) for c in sorted(cores, key=str)) or 'not recorded'}."]
+            hosts[f"{seg.get('host_cores')} cores, {seg.get('cpu') or 'CPU not recorded'}"] = 1
+    return [f"Commits of the runs: {', '.join(commits) or 'not recorded'}; machines: "
+            f"{'; '.join(hosts) or 'not recorded'}."]
 
 
 def _table(summary: dict[str, dict], keys: list[tuple[str, str]], samples: bool = False

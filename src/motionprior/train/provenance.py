@@ -36,6 +36,17 @@ def _version() -> str:
         return "unknown"
 
 
+def cpu_model() -> str:
+    """The host's processor name (Linux: /proc/cpuinfo), else platform's, else 'unknown'."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def new_segment(start_iteration: int, start_samples: int, overrides: dict | None = None,
                 argv: list[str] | None = None) -> dict:
     commit = _git("rev-parse", "HEAD")
@@ -47,7 +58,7 @@ def new_segment(start_iteration: int, start_samples: int, overrides: dict | None
                      "mujoco": str(mujoco.__version__), "numpy": str(np.__version__),
                      "python": platform.python_version()},
         "command": list(sys.argv if argv is None else argv),
-        "host_cores": os.cpu_count(), "usable_cores": usable,
+        "host_cores": os.cpu_count(), "usable_cores": usable, "cpu": cpu_model(),
         "world_size": distributed.world_size(), "backend": distributed.backend(),
         "start_iteration": start_iteration, "start_samples": start_samples,
         "end_iteration": None, "end_samples": None,
