@@ -230,3 +230,16 @@ def test_provenance_names_the_machine() -> None:
     assert seg["host_cores"] >= 1 and seg["command"] == ["motionprior", "train"]
     assert isinstance(seg["cpu"], str) and seg["cpu"].strip()
     assert seg["commit"] is None or len(seg["commit"]) == 40
+
+
+def test_one_seed_a_side_claims_no_ordering() -> None:
+    from motionprior.eval.report import separated, summarise, verdict
+
+    assert not separated([0.06], [0.09]) and separated([0.06, 0.07], [0.09, 0.08])
+    summary = summarise([{"variant": "amp", "seed": 0, "run": "/nonexistent/a",
+                          "dtw_local_pose_error_m": 0.09},
+                         {"variant": "adaptive", "seed": 0, "run": "/nonexistent/b",
+                          "dtw_local_pose_error_m": 0.06}])
+    line = verdict("adaptive", summary["adaptive"])
+    assert line == ("0.0300 m lower than amp, p = 1.000, g undefined: not distinguishable "
+                    "from amp")

@@ -191,14 +191,16 @@ def verdict(variant: str, entry: dict) -> str:
     apart = ("; every seed on the same side of every amp seed" if v.get("separated") and
              not real else "")
     return (f"{flag}{abs(diff):.4f} m {word} than amp{interval}, p = {v['p']:.3f}, "
-            f"g = {v['hedges_g']:+.2f}{apart}: "
+            + (f"g = {v['hedges_g']:+.2f}" if math.isfinite(v["hedges_g"]) else "g undefined")
+            + f"{apart}: "
             + ("a real difference at this budget" if real else "not distinguishable from amp"))
 
 
 def separated(a: list[float], b: list[float]) -> bool:
-    """All of `a` below all of `b`, or all above: the strongest ordering seeds can show (with
-    3 a side it is exactly the permutation test's smallest p, 0.1)."""
-    return max(a) < min(b) or min(a) > max(b)
+    """All of `a` below all of `b`, or all above, with at least 2 values a side: the strongest
+    ordering seeds can show (with 3 a side it is exactly the permutation test's smallest p,
+    0.1)."""
+    return min(len(a), len(b)) >= 2 and (max(a) < min(b) or min(a) > max(b))
 
 
 def _curves(results: list[dict], key: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
