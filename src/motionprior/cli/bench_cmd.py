@@ -23,7 +23,7 @@ from typing import Literal
 import torch
 import tyro
 
-from motionprior.env.imitation import EnvConfig, ImitationEnv, _usable_cores
+from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import TaskConfig
 
 
@@ -87,7 +87,7 @@ class TrainBench:
 
 
 def _header(nthread: int) -> str:
-    cores = _usable_cores()
+    cores = usable_cores()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (f"simulation threads {nthread or cores} of {cores} usable cores, torch threads "
             f"{torch.get_num_threads()}; load average {load:.2f} (other processes on these "
@@ -239,7 +239,7 @@ def _bench_ranks(args: TrainBench) -> int:
     import tempfile
     from dataclasses import fields
 
-    cores = _usable_cores()
+    cores = usable_cores()
     rows = []
     for n in args.nproc:
         if n < 1 or cores % n:

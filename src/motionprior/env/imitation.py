@@ -72,7 +72,7 @@ class EnvConfig:
     """Task supplying r_G and its observation."""
 
 
-def _usable_cores() -> int:
+def usable_cores() -> int:
     import os
 
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -91,7 +91,7 @@ class ImitationEnv:
         self.dt = 1.0 / cfg.policy_hz
         self.model = humanoid28.build_model(1.0 / cfg.physics_hz)
         self.backend = backend or make_backend(cfg.backend, self.model, cfg.num_envs, substeps,
-                                               cfg.nthread or _usable_cores())
+                                               cfg.nthread or usable_cores())
         self.generator = torch.Generator().manual_seed(seed)
         self.task = make_task(cfg.task, cfg.num_envs, self.device)
         offset, scale = humanoid28.pd_offset_scale()

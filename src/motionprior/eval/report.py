@@ -128,11 +128,17 @@ CHANGES = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv")
 """The arms that change AMP itself (amp-data changes its data, tracking is the baseline)."""
 
 
+def _difference(v: dict) -> tuple[str, str]:
+    """('0.0200 m lower', '95% CI -0.0223 to -0.0177 m') of a comparison with amp; the
+    interval is '' when it is undefined."""
+    diff, half = v["diff_ci95"]
+    ci = f"95% CI {diff - half:+.4f} to {diff + half:+.4f} m" if math.isfinite(half) else ""
+    return f"{abs(diff):.4f} m {'lower' if diff < 0 else 'higher'}", ci
+
+
 def _against(variant: str, entry: dict) -> str:
-    diff, half = entry["vs_amp"]["diff_ci95"]
-    ci = f", 95% CI {diff - half:+.4f} to {diff + half:+.4f} m" if math.isfinite(half) else ""
-    return (f"{variant} ({abs(diff):.4f} m {'lower' if diff < 0 else 'higher'}{ci}, "
-            f"p = {entry['vs_amp']['p']:.3f})")
+    size, ci = _difference(entry["vs_amp"])
+    return f"{variant} ({size}" + (f", {ci}" if ci else "") + f", p = {entry['vs_amp']['p']:.3f})"
 
 
 def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
@@ -183,14 +189,11 @@ def verdict(variant: str, entry: dict) -> str:
     if "vs_amp" not in entry:
         return flag.rstrip("; ")
     v = entry["vs_amp"]
-    diff, half = v["diff_ci95"]
-    word = "lower" if diff < 0 else "higher"
-    interval = (f" (95% CI {diff - half:+.4f} to {diff + half:+.4f} m)"
-                if math.isfinite(half) else "")
+    size, ci = _difference(v)
     real = is_real(v)
     apart = ("; every seed on the same side of every amp seed" if v.get("separated") and
              not real else "")
-    return (f"{flag}{abs(diff):.4f} m {word} than amp{interval}, p = {v['p']:.3f}, "
+    return (f"{flag}{size} than amp" + (f" ({ci})" if ci else "") + f", p = {v['p']:.3f}, "
             + (f"g = {v['hedges_g']:+.2f}" if math.isfinite(v["hedges_g"]) else "g undefined")
             + f"{apart}: "
             + ("a real difference at this budget" if real else "not distinguishable from amp"))
@@ -334,10 +337,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     for variant, e in summary.items():
         lines.append(f"| {variant} | {verdict(variant, e) or '(the baseline)'} | "
                      + " | ".join(_reach(e[f"samples_to_{n}"]) for n, _ in REACH) + " |")
-    lines += ["", "Milestones: samples at the first periodic evaluation (8 episodes, 10 s, "
-              "heading-frame DTW against the training clip) without falls, and without falls "
-              "at or below the DTW threshold; median over the seeds that reached it.", ""]
-    lines += ["", "Against amp: difference of means with its 95% Welch interval, an exact "
+    lines += ["", "Milestones: samples at the first periodic evaluation (training's own, on "
+              "its selection seed; heading-frame DTW against the training clip) without falls, "
+              "and without falls at or below the DTW threshold; median over the seeds that "
+              "reached it.", ""]
+    lines += ["Against amp: difference of means with its 95% Welch interval, an exact "
               "two-sided permutation p over all relabellings of the per-seed values (with 3 "
               "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
               "needs p < 0.05 and an interval that excludes 0; where every seed of an arm "

@@ -16,7 +16,7 @@ import torch
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
-from motionprior.env.imitation import ImitationEnv, _usable_cores, data_windows
+from motionprior.env.imitation import ImitationEnv, data_windows, usable_cores
 from motionprior.env.tasks import make_task
 from motionprior.motion.library import MotionLibrary
 from motionprior.nn import distributed
@@ -58,7 +58,7 @@ class Trainer:
         history = max([s.window for s in self.inputs] + [2])
         env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
         if self.world > 1 and env_cfg.nthread == 0:  # this machine's cores split between ranks
-            env_cfg = replace(env_cfg, nthread=max(1, _usable_cores()
+            env_cfg = replace(env_cfg, nthread=max(1, usable_cores()
                                                    // distributed.local_world_size()))
         self.env = ImitationEnv(env_cfg, library, seed=seed, device=self.device)
         self.generator = torch.Generator().manual_seed(seed + 1)
