@@ -243,3 +243,29 @@ def test_one_seed_a_side_claims_no_ordering() -> None:
     line = verdict("adaptive", summary["adaptive"])
     assert line == ("0.0300 m lower than amp, p = 1.000, g undefined: not distinguishable "
                     "from amp")
+
+
+def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0() -> None:
+    from motionprior.eval.report import answer, is_real, summarise, verdict
+
+    def runs(variant, values):
+        return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
+                 "dtw_local_pose_error_m": v, "fall_rate": 0.0} for i, v in enumerate(values)]
+
+    summary = summarise(runs("amp", [0.090, 0.092, 0.094])
+                        + runs("hierarchical", [0.070, 0.072, 0.074])  # apart, narrow
+                        + runs("adaptive", [0.0, 0.05, 0.089])  # apart, wide interval
+                        + runs("normadv", [0.070, 0.072, 0.091]))  # one seed among amp's
+    h, a, n = (summary[v]["vs_amp"] for v in ("hierarchical", "adaptive", "normadv"))
+    # every relabelling of 3 vs 3 seeds: 20; the two extreme ones give p = 0.1
+    assert h["p"] == a["p"] == 0.1 and h["seeds"] == [3, 3]
+    # Welch: se = sqrt(2 * 4e-6 / 3) = 0.001633, df = 4, t = 2.776 -> 0.00453 m
+    assert abs(h["diff_ci95"][0] + 0.02) < 1e-12 and abs(h["diff_ci95"][1] - 0.004533) < 1e-5
+    assert is_real(h) and not is_real(a) and not is_real(n)
+    assert verdict("hierarchical", summary["hierarchical"]).endswith(
+        "every seed on the same side of every amp seed: a real difference at this budget")
+    assert verdict("adaptive", summary["adaptive"]).endswith(
+        "every seed on the same side of every amp seed: not distinguishable from amp")
+    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0245 to "
+            "-0.0155 m, p = 0.100)") in text

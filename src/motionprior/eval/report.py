@@ -113,15 +113,24 @@ def summarise(results: list[dict], primary: str = "dtw_local_pose_error_m",
         if variant != "amp" and base and primary in entry:
             a, b = entry[primary]["values"], base["values"]
             entry["vs_amp"] = {"diff_ci95": welch_diff_ci95(a, b), "p": permutation_p(a, b),
-                               "hedges_g": hedges_g(a, b), "separated": separated(a, b)}
+                               "hedges_g": hedges_g(a, b), "separated": separated(a, b),
+                               "seeds": [len(a), len(b)]}
     return out
 
 
+FLOOR_SEEDS = 3
+"""Seeds a side at which complete separation stands in for p < 0.05: there the exact
+permutation p cannot go below 0.1 (2 of 20 relabellings), so p < 0.05 alone would make
+every 3-seed difference unresolvable by construction."""
+
+
 def is_real(v: dict) -> bool:
-    """A difference against amp that this budget and these seeds resolve: p < 0.05 and a
-    95% interval that excludes 0."""
+    """A difference against amp that this budget and these seeds resolve: a 95% Welch
+    interval that excludes 0, and the exact permutation p below 0.05 or, with at least
+    FLOOR_SEEDS a side, at its floor (every seed of the arm on one side of every amp seed)."""
     diff, half = v["diff_ci95"]
-    return v["p"] < 0.05 and math.isfinite(half) and abs(diff) > half
+    floor = v["separated"] and min(v["seeds"]) >= FLOOR_SEEDS
+    return math.isfinite(half) and abs(diff) > half and (v["p"] < 0.05 or floor)
 
 
 CHANGES = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv")
@@ -191,8 +200,7 @@ def verdict(variant: str, entry: dict) -> str:
     v = entry["vs_amp"]
     size, ci = _difference(v)
     real = is_real(v)
-    apart = ("; every seed on the same side of every amp seed" if v.get("separated") and
-             not real else "")
+    apart = "; every seed on the same side of every amp seed" if v["separated"] else ""
     return (f"{flag}{size} than amp" + (f" ({ci})" if ci else "") + f", p = {v['p']:.3f}, "
             + (f"g = {v['hedges_g']:+.2f}" if math.isfinite(v["hedges_g"]) else "g undefined")
             + f"{apart}: "
@@ -344,8 +352,10 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = ()) -> 
     lines += ["Against amp: difference of means with its 95% Welch interval, an exact "
               "two-sided permutation p over all relabellings of the per-seed values (with 3 "
               "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
-              "needs p < 0.05 and an interval that excludes 0; where every seed of an arm "
-              "lies on one side of every amp seed the line says so.", ""]
+              "needs an interval that excludes 0 and p < 0.05, or, with 3 seeds a side, p at "
+              "its floor of 0.1: every seed of the arm on one side of every amp seed (the line "
+              f"says so). {sum('vs_amp' in e for e in summary.values())} arms are compared with "
+              "amp, without correction for multiple comparisons.", ""]
     lines += _per_seed(results, primary, dict(keys)[primary])
     lines += answer(summary, primary, dict(keys)[primary], args.budget, len(remaining))
     against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]

@@ -60,7 +60,8 @@ def welch_diff_ci95(a: list[float], b: list[float]) -> tuple[float, float]:
     if se2 == 0:
         return diff, 0.0
     df = se2**2 / (va**2 / (len(x) - 1) + vb**2 / (len(y) - 1))
-    return diff, float(t_critical(max(1, int(df))) * math.sqrt(se2))
+    # floor to whole degrees (conservative), but not an exact 4 computed as 3.9999999
+    return diff, float(t_critical(max(1, int(df + 1e-9))) * math.sqrt(se2))
 
 
 def hedges_g(a: list[float], b: list[float]) -> float:
