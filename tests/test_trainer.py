@@ -193,6 +193,23 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     slim, _ = evaluate_checkpoint(tmp_path / "slim", 2, 1.0, (), tmp_path / "b.json")
     assert full["dtw_pose_error_m"] == slim["dtw_pose_error_m"]
 
+    # a BVH reference loads as training data does: the walk written as humanoid28 BVH (a
+    # format without loops) scores what the walk played once scores, to the file's 6 decimals
+    from motionprior.motion import bvh_humanoid28
+    from motionprior.motion.bvh import format_bvh
+    from motionprior.motion.io import load_motion, reference_name
+    from motionprior.motion.npz import save_npz
+
+    walk = load_motion("walk")
+    once = save_npz(replace(walk, loop=False), tmp_path / "walk_once.npz")
+    bvh = tmp_path / "walk_copy.bvh"
+    bvh.write_text(format_bvh(bvh_humanoid28.to_bvh(walk.root_pos, walk.root_quat,
+                                                    walk.joint_pos, walk.fps)))
+    refs, _ = evaluate_checkpoint(tmp_path / "slim", 2, 1.0, (str(once), str(bvh)), None)
+    copy = refs[f"dtw_pose_error_m/{reference_name(bvh)}"]
+    assert copy == pytest.approx(refs[f"dtw_pose_error_m/{reference_name(once)}"], abs=1e-4)
+    assert copy > 0.01
+
 
 def test_adaptive_without_task_is_refused(tmp_path: Path) -> None:
     p = _run(["train", "--preset", "walk", "--weighting.rule", "adaptive", "--out",

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from motionprior.env.imitation import ImitationEnv
 from motionprior.eval.policy_eval import evaluate
-from motionprior.motion.io import load_motion, reference_name
+from motionprior.motion.io import reference_name
+from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.data import build_library
@@ -40,7 +41,8 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
     probe = ImitationEnv(replace(env_cfg, num_envs=1), library)
     policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
-    refs = {reference_name(r): with_kinematics(load_motion(r)) for r in references}
+    # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
+    refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
     result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs, seed)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),
               "iteration": int(trainer_state["iteration"]), "eval_seed": seed,
