@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from motionprior.cli.main import main
+from motionprior.motion.bvh import format_bvh
+from motionprior.motion.bvh_humanoid28 import to_bvh
 from motionprior.motion.io import builtin_clips, load_motion
 from motionprior.motion.npz import load_npz, save_npz
 
@@ -292,6 +294,12 @@ def test_pose_error_self_and_delayed(tmp_path: Path, capsys) -> None:
     assert main(["pose-error", "walk", str(path)]) == 0
     text = capsys.readouterr().out
     assert text.startswith("time-aligned pose error: ") and "DTW" not in text
+    # a BVH clip loads as `motion info` loads it: humanoid28's own skeleton converts exactly
+    bvh = tmp_path / "walk.bvh"
+    bvh.write_text(format_bvh(to_bvh(walk.root_pos, walk.root_quat, walk.joint_pos, walk.fps)))
+    assert main(["pose-error", str(bvh), str(path), "--dtw", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["time_aligned_m"] > 0.02 and r["dtw_m"] < 1e-5
 
 
 def test_pose_error_resamples_ref_to_pred_fps(tmp_path: Path, capsys) -> None:

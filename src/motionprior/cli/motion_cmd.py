@@ -79,13 +79,15 @@ class PoseErrorArgs:
     """
 
     pred: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="PRED")]
-    """Predicted clip: file or built-in name."""
+    """Predicted clip: file or built-in name; captures (BVH, AMASS) are retargeted."""
     ref: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="REF")]
-    """Reference clip: file or built-in name."""
+    """Reference clip: file or built-in name; captures (BVH, AMASS) are retargeted."""
     dtw: bool = False
     """Also report the pose error under dynamic time warping."""
     json: bool = False
     """Print the result as JSON."""
+    body_model: Path | None = None
+    """AMASS .npz input: the SMPL-H / SMPL-X body model (.npz) its betas refer to."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -313,9 +315,10 @@ def pose_error_main(argv: list[str] | None = None) -> int:
                      argv)
     if isinstance(args, int):
         return args
-    from motionprior.motion.io import load_motion
+    from motionprior.retarget.load import load_clip
 
-    r = pose_errors(load_motion(args.pred), load_motion(args.ref), args.dtw)
+    pred, ref = (load_clip(c, body_model=args.body_model)[0] for c in (args.pred, args.ref))
+    r = pose_errors(pred, ref, args.dtw)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0

@@ -72,26 +72,17 @@ def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
     return float(np.mean([dtw_pose_error(s, ref) for s in segs]))
 
 
-def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32,
-             seconds: float = 20.0, references: dict[str, Motion] | None = None,
-             seed: int = 1234) -> dict:
-    """Evaluate `act(obs) -> actions` on `episodes` worlds, each started from the reference
-    state at a random time of a clip (seeded: the same starts every evaluation). Distinct
-    starts matter: a deterministic policy from one start would give identical episodes."""
-    cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=False,
-                  episode_s=seconds)
-    env = ImitationEnv(cfg, library, seed=seed)
-    bodies, fell, starts, task_reward, task_errors = rollout_bodies(env, act, seconds)
-    out: dict = {"episodes": episodes, "seconds_cap": seconds,
-                 "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
-                 "fall_rate": float(fell.mean())}
-    # Two frames: the AMP formula's (root-relative, world axes) and the heading frame (keys
-    # with "local"), in which a policy that turned on a heading command is scored by its pose,
-    # not by the direction it faces.
+def score(library: MotionLibrary, bodies: list[np.ndarray], starts: np.ndarray, dt: float,
+          references: dict[str, Motion] | None = None) -> dict[str, float]:
+    """Pose errors of per-world body positions against each world's own reference (clip,
+    start time) and against every extra reference clip, in two frames: the AMP formula's
+    (root-relative, world axes) and the heading frame (keys with "local"), in which a policy
+    that turned on a heading command is scored by its pose, not by the direction it faces."""
+    out: dict[str, float] = {}
     pairs = []
     for b, (clip, t0) in zip(bodies, starts, strict=True):
         if len(b) >= 2:
-            pairs.append((b, _reference_bodies(library.motions[int(clip)], t0, len(b), env.dt)))
+            pairs.append((b, _reference_bodies(library.motions[int(clip)], t0, len(b), dt)))
     for tag, f in (("", lambda x: x), ("local_", local)):
         runs = [f(b) for b, _ in pairs]
         scored = [(b, f(r)) for b, (_, r) in zip(runs, pairs, strict=True)]
@@ -102,14 +93,51 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
                                          if scored else float("nan"))
         for name, ref in (references or {}).items():
             if ref.loop:
-                vals = [dtw_pose_error(b, f(_reference_bodies(ref, 0.0, len(b), env.dt)))
+                vals = [dtw_pose_error(b, f(_reference_bodies(ref, 0.0, len(b), dt)))
                         for b in runs]
             else:
                 vals = [segment_dtw(b, f(ref.body_pos)) for b in runs]
             out[f"dtw_{tag}pose_error_m/{name}"] = (float(np.mean(vals)) if vals
                                                      else float("nan"))
+    return out
+
+
+def _eval_env(library: MotionLibrary, env_cfg: EnvConfig, episodes: int, seconds: float,
+              seed: int) -> ImitationEnv:
+    cfg = replace(env_cfg, num_envs=episodes, rsi_prob=1.0, start_at_zero=False,
+                  episode_s=seconds)
+    return ImitationEnv(cfg, library, seed=seed)
+
+
+def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32,
+             seconds: float = 20.0, references: dict[str, Motion] | None = None,
+             seed: int = 1234) -> dict:
+    """Evaluate `act(obs) -> actions` on `episodes` worlds, each started from the reference
+    state at a random time of a clip (seeded: the same starts every evaluation). Distinct
+    starts matter: a deterministic policy from one start would give identical episodes."""
+    env = _eval_env(library, env_cfg, episodes, seconds, seed)
+    bodies, fell, starts, task_reward, task_errors = rollout_bodies(env, act, seconds)
+    out: dict = {"episodes": episodes, "seconds_cap": seconds,
+                 "episode_length_s": float(np.mean([len(b) for b in bodies]) * env.dt),
+                 "fall_rate": float(fell.mean()),
+                 **score(library, bodies, starts, env.dt, references)}
     if env.task.has_reward:
         out["task_reward"] = task_reward
         out["heading_speed_error_mps"], out["heading_direction_error_rad"] = (
             float(e) for e in task_errors)
     return out
+
+
+def playback_floor(library: MotionLibrary, env_cfg: EnvConfig, episodes: int = 32,
+                   seconds: float = 20.0, references: dict[str, Motion] | None = None,
+                   seed: int = 1234) -> dict[str, float]:
+    """What `evaluate` would score for a perfect imitator: the clips played back kinematically
+    (no physics) from the same starts, for the whole cap. Against the training clip it is 0;
+    against another reference it is the least error an arm that reproduces its training clip
+    can reach there."""
+    env = _eval_env(library, env_cfg, episodes, seconds, seed)
+    env.reset()
+    starts = np.stack([env.ref_clip, env.ref_time0], 1)
+    steps = int(round(seconds / env.dt))
+    bodies = [_reference_bodies(library.motions[int(c)], t0, steps, env.dt) for c, t0 in starts]
+    return score(library, bodies, starts, env.dt, references)

@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from motionprior.env.imitation import ImitationEnv
-from motionprior.eval.policy_eval import evaluate
+from motionprior.eval.policy_eval import evaluate, playback_floor
 from motionprior.motion.io import reference_name
 from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
@@ -26,23 +26,29 @@ def evaluate_trainer(trainer: Trainer) -> dict:
                     cfg.eval_episodes, cfg.eval_seconds, seed=cfg.eval_seed)
 
 
+def _loaded(target: Path, motion_override: str | None, references: tuple[str, ...]):
+    """A checkpoint's config, state, file and evaluation library, env config and references."""
+    cfg, state, ckpt = load_policy(target)
+    library = build_library(motion_override or cfg.motion)
+    env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
+    # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
+    refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
+    return cfg, state, ckpt, library, env_cfg, refs
+
+
 def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
                         references: tuple[str, ...], out: Path | None,
                         motion_override: str | None = None, seed: int = EVAL_SEED
                         ) -> tuple[dict, Path]:
     """Evaluate a checkpoint; `motion_override` evaluates against another clip than the one
     trained on (custom-dataset runs are measured against the reference walk)."""
-    cfg, state, ckpt = load_policy(target)
+    cfg, state, ckpt, library, env_cfg, refs = _loaded(target, motion_override, references)
     if seed == cfg.eval_seed:
         raise ValueError(f"evaluation seed {seed} is the seed that selected best.pt; "
                          "choose another")
-    library = build_library(motion_override or cfg.motion)
     trainer_state = state["trainer"]
-    env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
     probe = ImitationEnv(replace(env_cfg, num_envs=1), library)
     policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
-    # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
-    refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
     result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs, seed)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),
               "iteration": int(trainer_state["iteration"]), "eval_seed": seed,
@@ -54,6 +60,15 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(path)
     return result, path
+
+
+def checkpoint_floor(target: Path, episodes: int, seconds: float, references: tuple[str, ...],
+                     motion_override: str | None = None, seed: int = EVAL_SEED) -> dict:
+    """`evaluate_checkpoint`'s pose errors for a perfect imitator of the evaluation clips
+    (played back from the same starts under the checkpoint's env config): the floor of its
+    references."""
+    _, _, _, library, env_cfg, refs = _loaded(target, motion_override, references)
+    return playback_floor(library, env_cfg, episodes, seconds, refs, seed)
 
 
 ROWS = (("dtw_pose_error_m", "DTW pose error vs the training clip (m)"),
