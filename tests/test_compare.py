@@ -170,6 +170,12 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     # fall-free and <= 0.10 m at 1M on both seeds; 0.05 m: seed 0 at 2M, seed 1 at 3M
     assert "| 1.0M; 2/2 | 1.0M; 2/2 | 2.5M; 2/2 |" in against["amp"]
     assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
+    # the README's summary: the main table with its floor row, then the answer paragraph
+    summary = (tmp_path / "summary.md").read_text()
+    rows_md, paragraph = summary.rstrip("\n").split("\n\n")
+    assert rows_md in text and rows_md.startswith("| arm | seeds | DTW vs training clip (m) |")
+    assert rows_md.endswith("| floor: walk played back | – | 0.000 | 0.031 | – | – | – | – |")
+    assert paragraph.startswith("**Interim: 1 run(s) still to run.**") and paragraph in text
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
     assert (tmp_path / "fall_rate.png").stat().st_size > 0
 
@@ -216,7 +222,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
                + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090])
                + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9))
     summary = summarise(results)
-    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
     assert "fall rate at most 0.000 on every seed" in text
     # 5 vs 5 seeds all apart: p = 2/252; interval 0.02 ± 0.0023 m
@@ -227,11 +233,11 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     assert "Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
-    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("No change to AMP lowers the error distinguishably from amp; the largest lowering "
             "is adaptive (0.0008 m lower") in text
-    interim = " ".join(answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3))
-    assert interim.startswith("## Answer  **Interim: 3 run(s) still to run.**")
+    interim = answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3)
+    assert interim.startswith("**Interim: 3 run(s) still to run.**")
 
 
 def test_provenance_names_the_machine() -> None:
@@ -277,7 +283,7 @@ def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0(
         "every seed on the same side of every amp seed: a real difference at this budget")
     assert verdict("adaptive", summary["adaptive"]).endswith(
         "every seed on the same side of every amp seed: not distinguishable from amp")
-    text = " ".join(answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M"))
+    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0245 to "
             "-0.0155 m, p = 0.100)") in text
 

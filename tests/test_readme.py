@@ -55,3 +55,18 @@ def test_eval_markdown_lists_both_frames_and_every_reference() -> None:
     assert "| DTW pose error vs protomotions/amp_humanoid_walk (m) | 0.3000 |" in table
     assert ("| DTW pose error vs protomotions/amp_humanoid_walk, heading frame (m) | 0.0600 |"
             in table)
+
+
+def test_readme_generated_blocks_are_their_files() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("sync_readme",
+                                                  ROOT / "scripts" / "sync_readme.py")
+    sync = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sync)
+    readme = (ROOT / "README.md").read_text()
+    assert sync.BLOCK.search(readme), "the comparison's summary block is missing"
+    assert sync.synced(readme) == readme, "run: python scripts/sync_readme.py"
+    # a block whose file changed is out of date
+    stale = readme.replace("<!-- end generated -->", "typed by hand\n<!-- end generated -->", 1)
+    assert sync.synced(stale) != stale

@@ -151,11 +151,12 @@ def _against(variant: str, entry: dict) -> str:
 
 
 def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
-           remaining: int = 0, floor: dict | None = None) -> list[str]:
-    """The answer paragraph, composed from the summary only (no typed numbers)."""
+           remaining: int = 0, floor: dict | None = None) -> str:
+    """The answer paragraph, composed from the summary only (no typed numbers); '' without
+    an amp arm."""
     amp = summary.get("amp")
     if not amp or primary not in amp:
-        return []
+        return ""
     m, h = amp[primary]["mean_ci95"]
     falls = amp.get("fall_rate", {}).get("values", [])
     name = label.removesuffix(" (m)")
@@ -192,7 +193,7 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     fallen = [v for v, e in summary.items() if not walks(e)]
     if fallen:
         text.append(f"Did not learn to walk at this budget: {', '.join(fallen)}.")
-    return ["## Answer", "", " ".join(text), ""]
+    return " ".join(text)
 
 
 def verdict(variant: str, entry: dict) -> str:
@@ -350,7 +351,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
                   f"{', '.join(remaining)}.", ""]
     main = [(k, n) for k, n in keys if not world_axes(k)]
-    lines += _table(summary, main, samples=True) + _floor_row(floor, main, args.motion, True)
+    table = _table(summary, main, samples=True) + _floor_row(floor, main, args.motion, True)
+    lines += table
     lines += ["", "Mean ± half-width of the 95% Student-t interval over seeds (fall rate: "
               "[interval clipped to 0-1])."
               + (f" Floor: {args.motion} played back kinematically (no physics) from the "
@@ -378,7 +380,9 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
               f"says so). {sum('vs_amp' in e for e in summary.values())} arms are compared with "
               "amp, without correction for multiple comparisons.", ""]
     lines += _per_seed(results, primary, dict(keys)[primary])
-    lines += answer(summary, primary, dict(keys)[primary], args.budget, len(remaining), floor)
+    paragraph = answer(summary, primary, dict(keys)[primary], args.budget, len(remaining),
+                       floor)
+    lines += ["## Answer", "", paragraph, ""] if paragraph else []
     against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if against:
         lines += ["Each arm against amp:", "", *against, ""]
@@ -391,3 +395,5 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     if _plot(alpha, "alpha", out / "alpha.png"):
         lines += ["![alpha of the adaptive arms](alpha.png)", ""]
     (out / "report.md").write_text("\n".join(lines))
+    # the README's summary of the comparison (scripts/sync_readme.py copies it there)
+    (out / "summary.md").write_text("\n".join([*table, "", paragraph]) + "\n")
