@@ -212,14 +212,14 @@ def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path
 def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     from motionprior.eval.report import answer, summarise
 
-    def runs(variant, values, fall=0.0):
+    def runs(variant, values, fall=0.0, task=0.9):
         return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
-                 "dtw_local_pose_error_m": v, "fall_rate": fall}
+                 "dtw_local_pose_error_m": v, "fall_rate": fall, "task_reward": task}
                 for i, v in enumerate(values)]
 
     amp = [0.090, 0.091, 0.092, 0.093, 0.094]
-    results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp])
-               + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090])
+    results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp], task=0.8)
+               + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090], task=0.85)
                + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9))
     summary = summarise(results)
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
@@ -229,6 +229,8 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0223 to "
             "-0.0177 m, p = 0.008)") in text
     assert "adaptive" not in text.split("custom data")[0].split("resolved at this budget")[1]
+    # the arm named lower comes with its task reward next to amp's
+    assert "Task reward (heading following): hierarchical 0.800, amp 0.900." in text
     assert "The custom data (amp-data): amp-data (0.2120 m higher" in text
     assert "Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
@@ -236,6 +238,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("No change to AMP lowers the error distinguishably from amp; the largest lowering "
             "is adaptive (0.0008 m lower") in text
+    assert "Task reward (heading following): adaptive 0.850, amp 0.900." in text
     interim = answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3)
     assert interim.startswith("**Interim: 3 run(s) still to run.**")
 

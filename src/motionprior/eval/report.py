@@ -171,17 +171,26 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     lower = [v for v in changes if is_real(summary[v]["vs_amp"])
              and summary[v]["vs_amp"]["diff_ci95"][0] < 0]
     higher = [v for v in changes if is_real(summary[v]["vs_amp"]) and v not in lower]
+    named: list[str] = []
     if lower:
+        named = lower
         text.append("Lower walking pose error than amp, resolved at this budget: "
                     + "; ".join(_against(v, summary[v]) for v in lower) + ".")
     elif changes:
         best = min(changes, key=lambda v: summary[v]["vs_amp"]["diff_ci95"][0])
         if summary[best]["vs_amp"]["diff_ci95"][0] < 0:
+            named = [best]
             text.append("No change to AMP lowers the error distinguishably from amp; the "
                         f"largest lowering is {_against(best, summary[best])}, within what "
                         "the seeds resolve.")
         else:
             text.append("No change to AMP has a lower mean error than amp.")
+    # a lower pose error bought with worse heading following is part of the answer
+    task = [v for v in named if "task_reward" in summary[v]]
+    if task and "task_reward" in amp:
+        text.append("Task reward (heading following): " + ", ".join(
+            f"{v} {summary[v]['task_reward']['mean_ci95'][0]:.3f}" for v in task)
+            + f", amp {amp['task_reward']['mean_ci95'][0]:.3f}.")
     if higher:
         text.append("Resolved as higher than amp: "
                     + "; ".join(_against(v, summary[v]) for v in higher) + ".")
