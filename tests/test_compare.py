@@ -58,11 +58,11 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert "not distinguishable from amp" in report
     assert (out / "runs" / "amp-s0" / "eval_best.json").exists() == (
         out / "runs" / "amp-s0" / "best.pt").exists()
-    # the playback floor: the clip itself scores 0 against itself, under amp-s0's env config
-    kept = json.loads((out / "floor.json").read_text())
-    assert kept["inputs"]["env_of"] == "amp-s0" and kept["floor"] == results["floor"]
-    assert kept["floor"]["dtw_local_pose_error_m"] == 0.0
-    assert "| floor: walk played back | – | 0.000 |" in report
+    # the clip played back scores 0 against itself, under amp-s0's env config
+    kept = json.loads((out / "playback.json").read_text())
+    assert kept["inputs"]["env_of"] == "amp-s0" and kept["scores"] == results["playback"]
+    assert kept["scores"]["dtw_local_pose_error_m"] == 0.0
+    assert "| walk played back | – | 0.000 |" in report
     # the evaluated policy is kept small for the commit: the last checkpoint's weights
     final = torch.load(out / "runs" / "amp-s0" / "final_policy.pt", weights_only=True)
     last = torch.load(out / "runs" / "amp-s0" / "last.pt", weights_only=True)
@@ -77,7 +77,7 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert "still to run: amp-s2, hierarchical-s2" in (out / "report.md").read_text()
     assert not (out / "runs" / "amp-s2").exists()
-    assert json.loads((out / "floor.json").read_text()) == kept  # reused, not recomputed
+    assert json.loads((out / "playback.json").read_text()) == kept  # reused, not recomputed
 
     (out / "runs" / "amp-s1" / "eval.json").unlink()  # an interrupted run
     p = subprocess.run(CLI + args, capture_output=True, text=True, timeout=900)
@@ -132,16 +132,16 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     args = SimpleNamespace(out=tmp_path, variants="amp,tracking", task="heading",
                            motion="walk", dataset=None, budget="1M", seeds=2, episodes=4,
                            seconds=5.0)
-    floor = {"dtw_local_pose_error_m": 0.0, "dtw_local_pose_error_m/other/walk2": 0.0312,
-             "dtw_pose_error_m": 0.0}
-    write_report(args, results, remaining=("amp-s2",), floor=floor)
+    playback = {"dtw_local_pose_error_m": 0.0, "dtw_local_pose_error_m/other/walk2": 0.0312,
+                "dtw_pose_error_m": 0.0}
+    write_report(args, results, remaining=("amp-s2",), playback=playback)
     text = (tmp_path / "report.md").read_text()
     table, versus = text.split("| arm | against amp")
     table, world = table.split("Secondary, the AMP formula's world axes")
     assert "| 9.000 ± 0.000 |" in world and "9.000" not in table  # dtw_pose_error_m
-    # the floor row: its pose errors in their columns, '–' where it has none
-    assert "| floor: walk played back | – | 0.000 | 0.031 | – |" in table
-    assert "| floor: walk played back | – | 0.000 |\n" in world
+    # the played-back row: its pose errors in their columns, '–' where it has none
+    assert "| walk played back | – | 0.000 | 0.031 | – |" in table
+    assert "| walk played back | – | 0.000 |\n" in world
     # a reference that is the training clip repeats "DTW vs training clip": left out
     assert "DTW vs walk " not in text and "| DTW vs other/walk2 (m) |" in table
     rows = {line.split("|")[1].strip(): line for line in table.splitlines()
@@ -170,11 +170,11 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     # fall-free and <= 0.10 m at 1M on both seeds; 0.05 m: seed 0 at 2M, seed 1 at 3M
     assert "| 1.0M; 2/2 | 1.0M; 2/2 | 2.5M; 2/2 |" in against["amp"]
     assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
-    # the README's summary: the main table with its floor row, then the answer paragraph
+    # the README's summary: the main table with its played-back row, then the answer paragraph
     summary = (tmp_path / "summary.md").read_text()
     rows_md, paragraph = summary.rstrip("\n").split("\n\n")
     assert rows_md in text and rows_md.startswith("| arm | seeds | DTW vs training clip (m) |")
-    assert rows_md.endswith("| floor: walk played back | – | 0.000 | 0.031 | – | – | – | – |")
+    assert rows_md.endswith("| walk played back | – | 0.000 | 0.031 | – | – | – | – |")
     assert paragraph.startswith("**Interim: 1 run(s) still to run.**") and paragraph in text
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
     assert (tmp_path / "fall_rate.png").stat().st_size > 0
@@ -292,19 +292,19 @@ def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0(
 
 
 
-def test_playback_floor_is_0_on_the_training_clip_and_the_gap_to_another() -> None:
+def test_playback_is_0_on_the_training_clip_and_the_gap_to_another() -> None:
     from motionprior.env.imitation import EnvConfig
-    from motionprior.eval.policy_eval import playback_floor
+    from motionprior.eval.policy_eval import playback_score
     from motionprior.motion.io import load_motion
     from motionprior.sim.kinematics import with_kinematics
     from motionprior.train.data import build_library
 
     refs = {name: with_kinematics(load_motion(name)) for name in ("run", "walk")}
-    floor = playback_floor(build_library("walk"), EnvConfig(nthread=1), 3, 1.0, refs)
+    scores = playback_score(build_library("walk"), EnvConfig(nthread=1), 3, 1.0, refs)
     for key in ("pose_error_m", "dtw_pose_error_m", "local_pose_error_m",
                 "dtw_local_pose_error_m"):
-        assert floor[key] == 0.0
+        assert scores[key] == 0.0
     # the walk as an extra reference starts at its frame 0, not at each world's start time:
     # DTW pins both ends, so a 1 s stretch from another phase keeps some error; a run, more
-    assert 0.0 < floor["dtw_local_pose_error_m/walk"] < 0.1
-    assert floor["dtw_local_pose_error_m/run"] > 0.15
+    assert 0.0 < scores["dtw_local_pose_error_m/walk"] < 0.1
+    assert scores["dtw_local_pose_error_m/run"] > 0.15

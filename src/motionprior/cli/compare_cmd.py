@@ -61,8 +61,8 @@ class CompareArgs:
 FINAL_POLICY = "final_policy.pt"
 """A finished run's last.pt as a slim policy: what eval.json measured."""
 
-FLOOR = "floor.json"
-"""The references' playback floor (`floor`), kept beside the report: it costs minutes."""
+PLAYBACK = "playback.json"
+"""The training clip played back (`playback`), kept beside the report: it costs minutes."""
 
 
 def parse_budget(text: str) -> tuple[float, int]:
@@ -213,10 +213,11 @@ def main(argv: list[str]) -> int:
                              if k != "provenance"}
         results.append(entry)
     if results:
-        write_report(args, results, tuple(remaining), floor(args, results, references))
+        write_report(args, results, tuple(remaining),
+                     playback(args, results, references))
         print(f"report: {args.out / 'report.md'}")
         if args.commit and not args.report_only:
-            git_commit([args.out / n for n in ("report.md", "results.json", FLOOR)
+            git_commit([args.out / n for n in ("report.md", "results.json", PLAYBACK)
                         if (args.out / n).exists()]
                        + [p for p in args.out.glob("*.png")], f"compare {args.out.name}: report")
     else:
@@ -224,31 +225,32 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def floor(args: CompareArgs, results: list[dict], references: tuple[str, ...]) -> dict | None:
+def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
+             ) -> dict | None:
     """The pose errors of the training clip played back (no physics) from the evaluation's
     starts, under amp's env config: what a perfect imitator would score against each reference.
-    Read from FLOOR when it was computed for these inputs, else computed and written there;
+    Read from PLAYBACK when it was computed for these inputs, else computed and written there;
     None without an amp run, or (with a note) when a reference cannot be read."""
-    from motionprior.train.evaluation import checkpoint_floor
+    from motionprior.train.evaluation import checkpoint_playback
 
     amp = next((Path(r["run"]) for r in results if r["variant"] == "amp"), None)
     if amp is None:
         return None
     inputs = {"motion": args.motion, "references": list(references),
               "episodes": args.episodes, "seconds": args.seconds, "env_of": amp.name}
-    path = args.out / FLOOR
+    path = args.out / PLAYBACK
     if path.exists():
         kept = json.loads(path.read_text())
         if kept.get("inputs") == inputs:
-            return kept["floor"]
+            return kept["scores"]
     try:
-        values = checkpoint_floor(amp / FINAL_POLICY, args.episodes, args.seconds, references,
+        values = checkpoint_playback(amp / FINAL_POLICY, args.episodes, args.seconds, references,
                                   motion_override=args.motion)
     except (MotionFileError, OSError) as e:
-        print(f"note: no playback floor in the report ({e})")
+        print(f"note: no played-back row in the report ({e})")
         return None
     tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"inputs": inputs, "floor": values}, indent=2))
+    tmp.write_text(json.dumps({"inputs": inputs, "scores": values}, indent=2))
     tmp.replace(path)
     return values
 

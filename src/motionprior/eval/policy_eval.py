@@ -128,13 +128,13 @@ def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32
     return out
 
 
-def playback_floor(library: MotionLibrary, env_cfg: EnvConfig, episodes: int = 32,
+def playback_score(library: MotionLibrary, env_cfg: EnvConfig, episodes: int = 32,
                    seconds: float = 20.0, references: dict[str, Motion] | None = None,
                    seed: int = 1234) -> dict[str, float]:
     """What `evaluate` would score for a perfect imitator: the clips played back kinematically
     (no physics) from the same starts, for the whole cap. Against the training clip it is 0;
-    against another reference it is the least error an arm that reproduces its training clip
-    can reach there."""
+    against another reference it is how far exact imitation of the training clip is from it
+    (a policy can score lower there only by moving unlike its training clip)."""
     env = _eval_env(library, env_cfg, episodes, seconds, seed)
     env.reset()
     starts = np.stack([env.ref_clip, env.ref_time0], 1)

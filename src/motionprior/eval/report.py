@@ -151,7 +151,7 @@ def _against(variant: str, entry: dict) -> str:
 
 
 def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
-           remaining: int = 0, floor: dict | None = None) -> str:
+           remaining: int = 0, playback: dict | None = None) -> str:
     """The answer paragraph, composed from the summary only (no typed numbers); '' without
     an amp arm."""
     amp = summary.get("amp")
@@ -164,9 +164,9 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     text += [f"At {budget} samples per run, amp's {name} is {_fmt(m, h)} m over "
             f"{amp['seeds']} seed(s)" + (f", fall rate at most {max(falls):.3f} on every seed"
                                          if falls else "") + "."]
-    if floor and primary in floor:
-        text.append(f"The training clip played back exactly scores {floor[primary]:.3f} m "
-                    "there (the floor).")
+    if playback and primary in playback:
+        text.append(f"Exact imitation of the training clip (played back without physics) "
+                    f"scores {playback[primary]:.3f} m there.")
     changes = [v for v in CHANGES if "vs_amp" in summary.get(v, {})]
     lower = [v for v in changes if is_real(summary[v]["vs_amp"])
              and summary[v]["vs_amp"]["diff_ci95"][0] < 0]
@@ -294,13 +294,13 @@ def _table(summary: dict[str, dict], keys: list[tuple[str, str]], samples: bool 
     return lines
 
 
-def _floor_row(floor: dict | None, keys: list[tuple[str, str]], motion: str,
-               samples: bool = False) -> list[str]:
-    """The playback floor as a row of `_table`'s columns (pose errors only)."""
-    if not floor:
+def _playback_row(playback: dict | None, keys: list[tuple[str, str]], motion: str,
+                  samples: bool = False) -> list[str]:
+    """The training clip played back as a row of `_table`'s columns (pose errors only)."""
+    if not playback:
         return []
-    cells = [f"{floor[k]:.3f}" if k in floor else "–" for k, _ in keys]
-    return [f"| floor: {motion} played back | – | " + " | ".join(cells) + " |"
+    cells = [f"{playback[k]:.3f}" if k in playback else "–" for k, _ in keys]
+    return [f"| {motion} played back | – | " + " | ".join(cells) + " |"
             + (" – | – |" if samples else "")]
 
 
@@ -328,16 +328,16 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
 
 
 def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
-                 floor: dict | None = None) -> None:
-    """report.md, results.json and the figures; `floor`: the references' playback floor
-    (`playback_floor`), a row under the arms."""
+                 playback: dict | None = None) -> None:
+    """report.md, summary.md, results.json and the figures; `playback`: the training clip
+    played back (`playback_score`), a row under the arms."""
     out: Path = args.out
     references = tuple(getattr(args, "reference", ()) or ())
     primary = primary_key(references)
     training = reference_name(args.motion)
     summary = summarise(results, primary, training)
     (out / "results.json").write_text(json.dumps({"runs": results, "summary": summary,
-                                                  "floor": floor}, indent=2, default=str))
+                                                  "playback": playback}, indent=2, default=str))
     keys = metric_keys(results, primary, training)
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
@@ -360,17 +360,17 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
                   f"{', '.join(remaining)}.", ""]
     main = [(k, n) for k, n in keys if not world_axes(k)]
-    table = _table(summary, main, samples=True) + _floor_row(floor, main, args.motion, True)
+    table = _table(summary, main, samples=True) + _playback_row(playback, main, args.motion, True)
     lines += table
     lines += ["", "Mean ± half-width of the 95% Student-t interval over seeds (fall rate: "
               "[interval clipped to 0-1])."
-              + (f" Floor: {args.motion} played back kinematically (no physics) from the "
-                 "evaluation's starts, scored by the same evaluator: the least error an arm "
-                 "that reproduced its training clip exactly would show." if floor else "")
+              + (f" The row '{args.motion} played back' is the clip itself, kinematically "
+                 "(no physics) from the evaluation's starts, scored by the same evaluator: "
+                 "what exact imitation of the training clip would score." if playback else "")
               + " Secondary, the AMP formula's world axes (arms that "
               "turn on command are scored partly by the direction they face):", ""]
     world = [(k, n) for k, n in keys if world_axes(k)]
-    lines += _table(summary, world) + _floor_row(floor, world, args.motion)
+    lines += _table(summary, world) + _playback_row(playback, world, args.motion)
     lines += ["", "| arm | against amp (primary metric) | first fall-free periodic "
               "evaluation | periodic DTW ≤ 0.10 m | periodic DTW ≤ 0.05 m |",
               "| --- | --- | --- | --- | --- |"]
@@ -390,7 +390,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
               "amp, without correction for multiple comparisons.", ""]
     lines += _per_seed(results, primary, dict(keys)[primary])
     paragraph = answer(summary, primary, dict(keys)[primary], args.budget, len(remaining),
-                       floor)
+                       playback)
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
     against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if against:

@@ -8,7 +8,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from motionprior.env.imitation import ImitationEnv
-from motionprior.eval.policy_eval import evaluate, playback_floor
+from motionprior.eval.policy_eval import evaluate, playback_score
 from motionprior.motion.io import reference_name
 from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
@@ -62,13 +62,12 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
     return result, path
 
 
-def checkpoint_floor(target: Path, episodes: int, seconds: float, references: tuple[str, ...],
+def checkpoint_playback(target: Path, episodes: int, seconds: float, references: tuple[str, ...],
                      motion_override: str | None = None, seed: int = EVAL_SEED) -> dict:
     """`evaluate_checkpoint`'s pose errors for a perfect imitator of the evaluation clips
-    (played back from the same starts under the checkpoint's env config): the floor of its
-    references."""
+    (played back from the same starts under the checkpoint's env config)."""
     _, _, _, library, env_cfg, refs = _loaded(target, motion_override, references)
-    return playback_floor(library, env_cfg, episodes, seconds, refs, seed)
+    return playback_score(library, env_cfg, episodes, seconds, refs, seed)
 
 
 ROWS = (("dtw_pose_error_m", "DTW pose error vs the training clip (m)"),
