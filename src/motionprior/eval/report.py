@@ -9,8 +9,7 @@ import math
 import statistics
 from pathlib import Path
 
-import numpy as np
-
+from motionprior.eval.figures import arm_curves, plot_bands
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
 from motionprior.motion.io import reference_name
 
@@ -227,46 +226,6 @@ def separated(a: list[float], b: list[float]) -> bool:
     return min(len(a), len(b)) >= 2 and (max(a) < min(b) or min(a) > max(b))
 
 
-def _curves(results: list[dict], key: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per arm, the periodic `key` on the sample grid every seed reached: (samples, (S, n))."""
-    out = {}
-    for variant in dict.fromkeys(r["variant"] for r in results):
-        series = []
-        for r in (r for r in results if r["variant"] == variant):
-            log = Path(r["run"]) / "metrics.jsonl"
-            if log.exists():
-                pts = {d["samples"]: d[key] for d in map(json.loads, log.open()) if key in d}
-                series.append(pts)
-        if not series:
-            continue
-        grid = sorted(set.intersection(*(set(s) for s in series)))
-        if grid:
-            out[variant] = (np.array(grid), np.array([[s[x] for x in grid] for s in series]))
-    return out
-
-
-def _plot(curves: dict, ylabel: str, path: Path) -> bool:
-    if not curves:
-        return False
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i, (variant, (x, ys)) in enumerate(curves.items()):
-        ax.plot(x, ys.mean(0), color=f"C{i}", label=f"{variant} ({len(ys)} seeds)")
-        ax.fill_between(x, ys.min(0), ys.max(0), color=f"C{i}", alpha=0.2)
-    ax.set_xlabel("samples")
-    ax.set_ylabel(ylabel)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
-
-
 def _setup(results: list[dict]) -> list[str]:
     commits, hosts = {}, {}
     for r in results:
@@ -395,13 +354,14 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if against:
         lines += ["Each arm against amp:", "", *against, ""]
-    if _plot(_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
-             out / "learning_curves.png"):
+    if plot_bands(arm_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
+                  out / "learning_curves.png"):
         lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
-    if _plot(_curves(results, "eval/fall_rate"), "periodic fall rate", out / "fall_rate.png"):
+    falls = arm_curves(results, "eval/fall_rate")
+    if plot_bands(falls, "periodic fall rate", out / "fall_rate.png"):
         lines += ["![periodic fall rate: mean over seeds, band min-max](fall_rate.png)", ""]
-    alpha = {v: c for v, c in _curves(results, "weighting/alpha").items() if "adaptive" in v}
-    if _plot(alpha, "alpha", out / "alpha.png"):
+    alpha = {v: c for v, c in arm_curves(results, "weighting/alpha").items() if "adaptive" in v}
+    if plot_bands(alpha, "alpha", out / "alpha.png"):
         lines += ["![alpha of the adaptive arms](alpha.png)", ""]
     (out / "report.md").write_text("\n".join(lines))
     # the README's summary of the comparison (scripts/sync_readme.py copies it there)
