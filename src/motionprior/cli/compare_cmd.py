@@ -244,8 +244,8 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
         if kept.get("inputs") == inputs:
             return kept["scores"]
     try:
-        values = checkpoint_playback(amp / FINAL_POLICY, args.episodes, args.seconds, references,
-                                  motion_override=args.motion)
+        values = checkpoint_playback(amp / FINAL_POLICY, args.episodes, args.seconds,
+                                     references, motion_override=args.motion)
     except (MotionFileError, OSError) as e:
         print(f"note: no played-back row in the report ({e})")
         return None
@@ -253,4 +253,3 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
     tmp.write_text(json.dumps({"inputs": inputs, "scores": values}, indent=2))
     tmp.replace(path)
     return values
-

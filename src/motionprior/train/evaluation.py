@@ -13,6 +13,7 @@ from motionprior.motion.io import reference_name
 from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
+from motionprior.train.config import TrainConfig
 from motionprior.train.data import build_library
 from motionprior.train.trainer import Trainer
 
@@ -26,14 +27,13 @@ def evaluate_trainer(trainer: Trainer) -> dict:
                     cfg.eval_episodes, cfg.eval_seconds, seed=cfg.eval_seed)
 
 
-def _loaded(target: Path, motion_override: str | None, references: tuple[str, ...]):
-    """A checkpoint's config, state, file and evaluation library, env config and references."""
-    cfg, state, ckpt = load_policy(target)
+def _loaded(cfg: TrainConfig, motion_override: str | None, references: tuple[str, ...]):
+    """A checkpoint config's evaluation library, env config and references."""
     library = build_library(motion_override or cfg.motion)
     env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
     # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
     refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
-    return cfg, state, ckpt, library, env_cfg, refs
+    return library, env_cfg, refs
 
 
 def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
@@ -42,10 +42,11 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
                         ) -> tuple[dict, Path]:
     """Evaluate a checkpoint; `motion_override` evaluates against another clip than the one
     trained on (custom-dataset runs are measured against the reference walk)."""
-    cfg, state, ckpt, library, env_cfg, refs = _loaded(target, motion_override, references)
-    if seed == cfg.eval_seed:
+    cfg, state, ckpt = load_policy(target)
+    if seed == cfg.eval_seed:  # refused before the clips are loaded (retargeting takes time)
         raise ValueError(f"evaluation seed {seed} is the seed that selected best.pt; "
                          "choose another")
+    library, env_cfg, refs = _loaded(cfg, motion_override, references)
     trainer_state = state["trainer"]
     probe = ImitationEnv(replace(env_cfg, num_envs=1), library)
     policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
@@ -66,7 +67,7 @@ def checkpoint_playback(target: Path, episodes: int, seconds: float, references:
                      motion_override: str | None = None, seed: int = EVAL_SEED) -> dict:
     """`evaluate_checkpoint`'s pose errors for a perfect imitator of the evaluation clips
     (played back from the same starts under the checkpoint's env config)."""
-    _, _, _, library, env_cfg, refs = _loaded(target, motion_override, references)
+    library, env_cfg, refs = _loaded(load_policy(target)[0], motion_override, references)
     return playback_score(library, env_cfg, episodes, seconds, refs, seed)
 
 
