@@ -231,7 +231,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     assert "adaptive" not in text.split("custom data")[0].split("resolved at this budget")[1]
     # the arm named lower comes with its task reward next to amp's
     assert "Task reward (heading following): hierarchical 0.800, amp 0.900." in text
-    assert "The custom data (amp-data): amp-data (0.2120 m higher" in text
+    assert "The custom data: amp-data (0.2120 m higher" in text
     assert "Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved

@@ -195,7 +195,7 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
                     + "; ".join(_against(v, summary[v]) for v in higher) + ".")
     if "vs_amp" in summary.get("amp-data", {}):
         e = summary["amp-data"]
-        text.append("The custom data (amp-data): " + _against("amp-data", e) + ", "
+        text.append("The custom data: " + _against("amp-data", e) + ", "
                     + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
                     + ".")
     fallen = [v for v, e in summary.items() if not walks(e)]
