@@ -220,7 +220,8 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     amp = [0.090, 0.091, 0.092, 0.093, 0.094]
     results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp], task=0.8)
                + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090], task=0.85)
-               + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9))
+               + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9)
+               + runs("tracking", [v - 0.04 for v in amp]))
     summary = summarise(results)
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
@@ -233,6 +234,9 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     assert "Task reward (heading following): hierarchical 0.800, amp 0.900." in text
     assert "The custom data: amp-data (0.2120 m higher" in text
     assert "Did not learn to walk at this budget: amp-data." in text
+    # the baseline is reported beside the changes, never counted as one
+    assert ("The tracking baseline (follows the clip frame by frame, no heading task): "
+            "tracking (0.0400 m lower") in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")

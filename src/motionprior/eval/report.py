@@ -198,6 +198,9 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
         text.append("The custom data: " + _against("amp-data", e) + ", "
                     + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
                     + ".")
+    if "vs_amp" in summary.get("tracking", {}):  # what frame-by-frame imitation reaches
+        text.append("The tracking baseline (follows the clip frame by frame, no heading task): "
+                    + _against("tracking", summary["tracking"]) + ".")
     fallen = [v for v, e in summary.items() if not walks(e)]
     if fallen:
         text.append(f"Did not learn to walk at this budget: {', '.join(fallen)}.")
