@@ -181,15 +181,21 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     p = _run(["eval", str(run), "--episodes", "2", "--seconds", "1"], tmp_path)
     assert p.returncode == 0, p.stderr
     assert "dtw_pose_error_m" in p.stdout
-    result = json.loads(next(run.glob("*_eval.json")).read_text())
+    # a folder means its best.pt, from whichever periodic evaluation scored best: 4 or 8 by
+    # the CPU (the two 2-episode, 1 s scores are near ties; Intel and AMD kernels differ)
+    result = json.loads((run / "best_eval.json").read_text())
     assert result["episodes"] == 2 and result["eval_seed"] == 1234
-    assert result["selection_seed"] == 100 and result["iteration"] == 8
-    assert result["provenance"]["segments"][1]["overrides"] == {"max_samples": 4096}
+    best_iteration = torch.load(run / "best.pt", weights_only=True)["trainer"]["iteration"]
+    assert result["selection_seed"] == 100 and result["iteration"] == best_iteration
+    assert best_iteration in (4, 8)
+    assert len(result["provenance"]["segments"]) == best_iteration // 4
 
     # the slim export evaluates to the same numbers as the full checkpoint
     export_policy(run / "last.pt", tmp_path / "slim" / "policy.pt")
     assert (tmp_path / "slim" / "policy.pt").stat().st_size < (run / "last.pt").stat().st_size
     full, _ = evaluate_checkpoint(run / "last.pt", 2, 1.0, (), tmp_path / "a.json")
+    assert full["iteration"] == 8
+    assert full["provenance"]["segments"][1]["overrides"] == {"max_samples": 4096}
     slim, _ = evaluate_checkpoint(tmp_path / "slim", 2, 1.0, (), tmp_path / "b.json")
     assert full["dtw_pose_error_m"] == slim["dtw_pose_error_m"]
 
