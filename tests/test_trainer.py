@@ -188,7 +188,8 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     best_iteration = torch.load(run / "best.pt", weights_only=True)["trainer"]["iteration"]
     assert result["selection_seed"] == 100 and result["iteration"] == best_iteration
     assert best_iteration in (4, 8)
-    assert len(result["provenance"]["segments"]) == best_iteration // 4
+    # saved in the first segment (0 to 4) or in the resumed one (4 to 8)
+    assert len(result["provenance"]["segments"]) == (1 if best_iteration == 4 else 2)
 
     # the slim export evaluates to the same numbers as the full checkpoint
     export_policy(run / "last.pt", tmp_path / "slim" / "policy.pt")
