@@ -161,7 +161,8 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert ("Commits of the runs: abcdef0, abcdef0 (dirty); machines: 2 cores, Test CPU @ 2GHz; "
             "16 cores, CPU not recorded.") in text
     # tracking's seeds all lie above amp's; hierarchical's interleave with them
-    assert "every seed on the same side of every amp seed" in against["tracking"]
+    assert ("every seed on the same side of every amp seed, with fewer than 3 seeds a side: "
+            "not distinguishable") in against["tracking"]
     assert "every seed on the same side" not in against["hierarchical"]
     per_run = {line.split("|")[1].strip(): line for line in text.split("### Per run")[1]
                .splitlines() if line.startswith("| ")}
@@ -237,6 +238,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     # the baseline is reported beside the changes, never counted as one
     assert ("The tracking baseline (follows the clip frame by frame, no heading task): "
             "tracking (0.0400 m lower") in text
+    assert "p = 0.008), resolved. Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
@@ -289,7 +291,8 @@ def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0(
     assert verdict("hierarchical", summary["hierarchical"]).endswith(
         "every seed on the same side of every amp seed: a real difference at this budget")
     assert verdict("adaptive", summary["adaptive"]).endswith(
-        "every seed on the same side of every amp seed: not distinguishable from amp")
+        "every seed on the same side of every amp seed, but the 95% interval includes 0: "
+        "not distinguishable from amp")
     text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0245 to "
             "-0.0155 m, p = 0.100)") in text

@@ -199,8 +199,11 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
                     + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
                     + ".")
     if "vs_amp" in summary.get("tracking", {}):  # what frame-by-frame imitation reaches
+        e = summary["tracking"]
         text.append("The tracking baseline (follows the clip frame by frame, no heading task): "
-                    + _against("tracking", summary["tracking"]) + ".")
+                    + _against("tracking", e) + ", "
+                    + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
+                    + ".")
     fallen = [v for v, e in summary.items() if not walks(e)]
     if fallen:
         text.append(f"Did not learn to walk at this budget: {', '.join(fallen)}.")
@@ -216,6 +219,9 @@ def verdict(variant: str, entry: dict) -> str:
     size, ci = _difference(v)
     real = is_real(v)
     apart = "; every seed on the same side of every amp seed" if v["separated"] else ""
+    if v["separated"] and not real:  # an ordering that still does not resolve: say why
+        apart += (f", with fewer than {FLOOR_SEEDS} seeds a side" if min(v["seeds"]) < FLOOR_SEEDS
+                  else ", but the 95% interval includes 0")
     return (f"{flag}{size} than amp" + (f" ({ci})" if ci else "") + f", p = {v['p']:.3f}, "
             + (f"g = {v['hedges_g']:+.2f}" if math.isfinite(v["hedges_g"]) else "g undefined")
             + f"{apart}: "
@@ -346,10 +352,10 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     lines += ["Against amp: difference of means with its 95% Welch interval, an exact "
               "two-sided permutation p over all relabellings of the per-seed values (with 3 "
               "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
-              "needs an interval that excludes 0 and p < 0.05, or, with 3 seeds a side, p at "
-              "its floor of 0.1: every seed of the arm on one side of every amp seed (the line "
-              f"says so). {sum('vs_amp' in e for e in summary.values())} arms are compared with "
-              "amp, without correction for multiple comparisons.", ""]
+              "needs an interval that excludes 0 and, besides, p < 0.05 or, with at least 3 "
+              "seeds a side, p at its floor of 0.1: every seed of the arm on one side of every "
+              f"amp seed (the line says so). {sum('vs_amp' in e for e in summary.values())} "
+              "arms are compared with amp, without correction for multiple comparisons.", ""]
     lines += _per_seed(results, primary, dict(keys)[primary])
     paragraph = answer(summary, primary, dict(keys)[primary], args.budget, len(remaining),
                        playback)
