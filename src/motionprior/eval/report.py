@@ -193,17 +193,15 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     if higher:
         text.append("Resolved as higher than amp: "
                     + "; ".join(_against(v, summary[v]) for v in higher) + ".")
-    if "vs_amp" in summary.get("amp-data", {}):
-        e = summary["amp-data"]
-        text.append("The custom data: " + _against("amp-data", e) + ", "
-                    + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
-                    + ".")
-    if "vs_amp" in summary.get("tracking", {}):  # what frame-by-frame imitation reaches
-        e = summary["tracking"]
-        text.append("The tracking baseline (follows the clip frame by frame, no heading task): "
-                    + _against("tracking", e) + ", "
-                    + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
-                    + ".")
+    # the custom data, then what frame-by-frame imitation reaches; neither counts as a change
+    for variant, lead in (("amp-data", "The custom data"),
+                          ("tracking", "The tracking baseline (follows the clip frame by frame, "
+                                       "no heading task)")):
+        if "vs_amp" in summary.get(variant, {}):
+            e = summary[variant]
+            text.append(f"{lead}: {_against(variant, e)}, "
+                        + ("resolved" if is_real(e["vs_amp"]) else "not distinguishable from amp")
+                        + ".")
     fallen = [v for v, e in summary.items() if not walks(e)]
     if fallen:
         text.append(f"Did not learn to walk at this budget: {', '.join(fallen)}.")
