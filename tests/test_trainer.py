@@ -16,7 +16,7 @@ from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.env.imitation import EnvConfig
 from motionprior.rl.ppo import PPO, PPOConfig
-from motionprior.train.checkpoint import export_policy
+from motionprior.train.checkpoint import export_policy, load_checkpoint
 from motionprior.train.config import TrainConfig
 from motionprior.train.data import build_library
 from motionprior.train.evaluation import evaluate_checkpoint
@@ -351,3 +351,23 @@ def test_stop_at_dtw_ends_the_run_at_the_first_qualifying_evaluation(tmp_path: P
     for name, stop in (("never", 0.0), ("unmet", 1e-6)):
         run_training(replace(base, stop_at_dtw=stop), tmp_path / name, False)
         assert len((tmp_path / name / "metrics.jsonl").read_text().splitlines()) == 4
+
+
+def test_final_policies_are_kept_evenly_over_the_budgets_last_span(walk_library,
+                                                                   tmp_path: Path) -> None:
+    from motionprior.train.run import final_marks, final_policies, run_training
+
+    # 8 worlds x 8 steps = 64 samples an iteration; 10 iterations; the last 40 % in 3 policies
+    cfg = replace(_small(preset_config("walk")), max_samples=640, eval_every=0,
+                  final_checkpoints=3, final_span=0.4)
+    assert final_marks(cfg) == [384, 512]
+    assert run_training(cfg, tmp_path / "run", progress=False) == 0
+    kept = final_policies(tmp_path / "run")
+    samples = [load_checkpoint(p)["trainer"]["samples"] for p in kept]
+    assert samples == [384, 512, 640]
+    last = load_checkpoint(tmp_path / "run" / "last.pt")["trainer"]["ppo"]["policy"]
+    final = load_checkpoint(kept[-1])
+    assert final["format"] == "motionprior-policy"
+    for k, v in last.items():
+        assert torch.equal(v, final["trainer"]["ppo"]["policy"][k])
+    assert final_marks(replace(cfg, final_checkpoints=1)) == []

@@ -143,13 +143,17 @@ def _check_weights(path: Path | str, weights: dict, expected: dict[str, torch.Te
             raise CheckpointError(path, f"policy weights: {key} has a negative variance")
 
 
-def export_policy(checkpoint: Path, out: Path) -> None:
-    """A small deployable checkpoint: config, provenance and policy only (no optimiser,
-    replay, env)."""
-    state = load_checkpoint(checkpoint)
+def slim_policy(state: dict) -> dict:
+    """A checkpoint dict cut down to a small deployable one: config, provenance and policy
+    only (no optimiser, replay, env)."""
     t = state["trainer"]
-    save_checkpoint(out, {"format": "motionprior-policy", "version": 1,
-                          "config": state["config"], "elapsed": state.get("elapsed"),
-                          "best": state.get("best"), "provenance": state.get("provenance"),
-                          "trainer": {"ppo": {"policy": t["ppo"]["policy"]},
-                                      "samples": t["samples"], "iteration": t["iteration"]}})
+    return {"format": "motionprior-policy", "version": 1, "config": state["config"],
+            "elapsed": state.get("elapsed"), "best": state.get("best"),
+            "provenance": state.get("provenance"),
+            "trainer": {"ppo": {"policy": t["ppo"]["policy"]}, "samples": t["samples"],
+                        "iteration": t["iteration"]}}
+
+
+def export_policy(checkpoint: Path, out: Path) -> None:
+    """`slim_policy` of a checkpoint file, saved to `out`."""
+    save_checkpoint(out, slim_policy(load_checkpoint(checkpoint)))

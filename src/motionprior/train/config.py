@@ -62,6 +62,12 @@ class TrainConfig:
     and no falls (0: never); for samples-to-threshold measurements."""
     checkpoint_every: int = 25
     """Iterations between checkpoints (the last one is always written)."""
+    final_checkpoints: int = 5
+    """Slim policies kept in RUN/final/, evenly spaced over the last `final_span` of the
+    sample budget, the last at its end (0: none): the mean of their evaluations is the run's
+    final performance (`compare`), so one checkpoint's luck does not decide it."""
+    final_span: float = 0.1
+    """Fraction of the sample budget that the final checkpoints span (0.1: the last 10 %)."""
     seed: int = 0
     """Seed of every random generator."""
     device: str = "cpu"
@@ -74,6 +80,12 @@ class TrainConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
     weighting: WeightingConfig = field(default_factory=WeightingConfig)
+
+    def __post_init__(self) -> None:
+        if self.final_checkpoints < 0:
+            raise ValueError(f"final_checkpoints must be >= 0, got {self.final_checkpoints}")
+        if not 0.0 <= self.final_span < 1.0:
+            raise ValueError(f"final_span must be in [0, 1), got {self.final_span}")
 
 
 

@@ -14,6 +14,7 @@ from motionprior.train.checkpoint import (
     export_policy,
     load_checkpoint,
     save_checkpoint,
+    slim_policy,
 )
 from motionprior.train.config import (
     ConfigError,
@@ -113,6 +114,9 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
             if best_file.exists() and load_checkpoint(best_file)["trainer"]["iteration"] > \
                     trainer.iteration:
                 best_file.unlink()  # from the discarded stretch after the checkpoint: redone
+            for kept in final_policies(out):  # likewise
+                if load_checkpoint(kept)["trainer"]["samples"] > trainer.samples:
+                    kept.unlink()
     else:
         best, elapsed0, segments = {"score": math.inf}, 0.0, []
     segment = new_segment(trainer.iteration, trainer.samples, overrides)
@@ -136,12 +140,22 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
                                "provenance": prov, **extra})
         write_provenance(out / "provenance.json", prov["segments"])
 
+    def save_final() -> None:
+        """A slim policy into FINAL (lead only), named by its sample count."""
+        policy = {"ppo": {"policy": trainer.ppo.policy.state_dict()},
+                  "samples": trainer.samples, "iteration": trainer.iteration}
+        save_checkpoint(out / FINAL / f"samples-{trainer.samples:012d}.pt", slim_policy(
+            {"config": config_to_yaml(cfg), "trainer": policy, "best": best["score"],
+             "elapsed": elapsed0 + time.time() - start, "provenance": provenance()}))
+
     if lead:
         (out / "config.yaml").write_text(config_to_yaml(cfg))
         write_provenance(out / "provenance.json", provenance()["segments"])
     _loop(cfg, trainer, out, progress and lead, save, lambda: elapsed0 + time.time() - start,
-          best, SummaryWriter(str(out / "tb")) if lead else None)
+          best, SummaryWriter(str(out / "tb")) if lead else None, save_final)
     save(out / "last.pt")
+    if lead and cfg.final_checkpoints:
+        save_final()  # the last of them: the policy of last.pt
     if lead:
         # the slim deployable policy: the best checkpoint when evaluations chose one
         export_policy(out / "best.pt" if (out / "best.pt").exists() else out / "last.pt",
@@ -151,12 +165,32 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
     return 0
 
 
+FINAL = "final"
+"""The run folder's subfolder of final slim policies (`TrainConfig.final_checkpoints`)."""
+
+
+def final_policies(run: Path) -> list[Path]:
+    """The run's kept final policies, in training order."""
+    return sorted((run / FINAL).glob("samples-*.pt"))
+
+
+def final_marks(cfg: TrainConfig) -> list[int]:
+    """Sample counts after which a final policy is kept, the budget's end excluded (that one
+    is written after the loop): `final_checkpoints` evenly over the last `final_span`."""
+    k = cfg.final_checkpoints
+    if k < 2 or cfg.max_samples >= 10**12:  # a wall-clock budget has no known end in samples
+        return []
+    return [int(cfg.max_samples * (1 - cfg.final_span * (k - 1 - i) / (k - 1)))
+            for i in range(k - 1)]
+
+
 def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, elapsed,
-          best: dict[str, float], writer) -> None:
+          best: dict[str, float], writer, save_final) -> None:
     """Iterate until the budget is spent; `best["score"]` follows the best selection score.
     `writer` None: a rank that neither evaluates nor writes; stops are agreed by all ranks,
     so they leave the loop at the same iteration."""
     lead = writer is not None
+    marks = [m for m in final_marks(cfg) if m > trainer.samples]
     log = (out / "metrics.jsonl").open("a") if lead else None
     with _progress(progress) as bar:
         task = bar.add_task("train", total=cfg.max_samples, completed=trainer.samples, info="")
@@ -185,6 +219,11 @@ def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, e
                                and m["eval/fall_rate"] == 0
                                and m["eval/dtw_local_pose_error_m"] <= cfg.stop_at_dtw)
             reached = distributed.agree(reached)
+            if marks and trainer.samples >= marks[0] and trainer.samples < cfg.max_samples:
+                while marks and trainer.samples >= marks[0]:
+                    marks.pop(0)
+                if lead:
+                    save_final()
             if it % cfg.checkpoint_every == 0 and not reached:
                 save(out / "last.pt")
             bar.update(task, completed=trainer.samples, info=(
