@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # The checkpoint part of the noise budget (issue 29): one more amp run in heading-10m's exact
-# setting (its amp-s0 config, seed 3: a new draw), keeping 5 slim policies over the last 10 %
-# of its 10M samples in runs/amp-s3/final/ (gitignored). About 30-60 min on 2 CPU cores; run
-# it alone. Its final policies are then evaluated by the comparison (`--noise-from`):
-#   bash scripts/compare_heading_10m.sh --report-only
+# setting (compare's amp arm on the heading task, 10M samples, 512 worlds; seed 3, a new draw),
+# which keeps 5 slim policies over the last 10 % of its samples in runs/amp-s3/final/
+# (gitignored) and evaluates them (eval_tail.json). About 30-60 min on 2 CPU cores; run it
+# alone. heading-10m's report reads it with --noise-from.
+#   bash scripts/noise_amp_heading_10m.sh               # train (or resume) and evaluate
+#   bash scripts/noise_amp_heading_10m.sh --reevaluate  # evaluate a run trained elsewhere
 set -euo pipefail
 cd "$(dirname "$0")/.."
 MP=${MOTIONPRIOR:-.venv/bin/motionprior}
 OUT=${NOISE_OUT:-results/noise/amp-heading-10m}
-"$MP" train --config results/compare/heading-10m/runs/amp-s0/config.yaml --seed 3 \
-  --final-checkpoints 5 --final-span 0.1 --no-progress --out "$OUT/runs/amp-s3"
+exec "$MP" compare --variants amp --task heading --seeds 1 --first-seed 3 --budget 10M \
+  --reference ../shared/data/protomotions/amp_humanoid_walk.npy \
+              ../shared/data/deepmimic/motions/humanoid3d_long_walk3.txt \
+  --out "$OUT" --commit "$@"

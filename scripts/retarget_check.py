@@ -3,13 +3,13 @@ of its walk) retargeted onto humanoid28, against IsaacGymEnvs' amp_humanoid_walk
 
     python scripts/retarget_check.py [--shared ../shared/data] [-o results/retarget]
 
-Both clips on humanoid28 (the poselib file converts exactly: same skeleton), ours resampled
-to the reference's 60 fps and turned about the vertical so that the two walk the same way
-(their displacement directions, then the best turn within +-10 degrees). The AMP pose error
-is root-relative in the world frame, hence the turn. Reports DTW pose error over our whole
-clip and over its best-matching segment (the capture starts from standing; the reference is
-a walking cycle), per-body errors along the DTW path, speeds and step counts, and writes a
-side-by-side side-view picture of six aligned frames.
+Both clips on humanoid28 (the poselib file converts exactly: same skeleton), scored by the
+evaluator's own match (`motion.pose_error.reference_match`: heading frame, the reference
+resampled to 4x our 120 fps and matched by segments, since it does not close). Reports the
+pose error over our whole clip and over its best stretch of at least half the clip (the
+capture starts from standing; the reference is a walking cycle) from the per-frame matched
+errors, per-body errors along the match, speeds and step counts, and writes a side-by-side
+side-view picture of six matched frames.
 """
 
 from __future__ import annotations
@@ -26,19 +26,13 @@ import numpy as np  # noqa: E402
 
 from motionprior.characters.humanoid28 import BODIES, BODY_NAMES  # noqa: E402
 from motionprior.motion.io import load_motion  # noqa: E402
-from motionprior.motion.pose_error import dtw_align, dtw_pose_error  # noqa: E402
+from motionprior.motion.pose_error import (  # noqa: E402
+    local,
+    prepare_reference,
+    reference_match,
+)
 from motionprior.retarget.bvh_import import bvh_to_motion  # noqa: E402
 from motionprior.sim.kinematics import with_kinematics  # noqa: E402
-
-
-def turn(points: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return points @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
-
-
-def heading_of(root: np.ndarray) -> float:
-    d = root[-1] - root[0]
-    return float(np.arctan2(d[1], d[0]))
 
 
 def steps(bodies: np.ndarray) -> int:
@@ -54,14 +48,13 @@ def speed(bodies: np.ndarray, fps: float) -> float:
     return float(np.linalg.norm(bodies[-1, 0, :2] - bodies[0, 0, :2]) / ((len(bodies) - 1) / fps))
 
 
-def picture(ours: np.ndarray, ref: np.ndarray, path_i: np.ndarray, path_j: np.ndarray,
-            out: Path) -> None:
+def picture(ours: np.ndarray, ref: np.ndarray, out: Path) -> None:
+    """Six matched frames side by side (heading frame: the walking direction is along x)."""
     parents = [BODY_NAMES.index(b.parent) if b.parent else -1 for b in BODIES]
     fig, axes = plt.subplots(1, 6, figsize=(15, 3.6))
-    for ax, k in zip(axes, np.linspace(0, len(path_i) - 1, 6).astype(int), strict=True):
-        for x, colour, label in ((ours[path_i[k]], "tab:blue", "07_01 retargeted"),
-                                 (ref[path_j[k]], "tab:red", "IsaacGymEnvs walk")):
-            x = x - x[0]
+    for ax, k in zip(axes, np.linspace(0, len(ours) - 1, 6).astype(int), strict=True):
+        for x, colour, label in ((ours[k], "tab:blue", "07_01 retargeted"),
+                                 (ref[k], "tab:red", "IsaacGymEnvs walk")):
             for b, p in enumerate(parents):
                 if p >= 0:
                     ax.plot([x[b, 0], x[p, 0]], [x[b, 2], x[p, 2]], c=colour,
@@ -69,10 +62,10 @@ def picture(ours: np.ndarray, ref: np.ndarray, path_i: np.ndarray, path_j: np.nd
         ax.set_aspect("equal")
         ax.set_xlim(-0.6, 0.6)
         ax.set_ylim(-1.0, 0.8)
-        ax.set_title(f"ours {path_i[k]} / ref {path_j[k]}", fontsize=9)
+        ax.set_title(f"frame {k}", fontsize=9)
         ax.set_xticks([])
     axes[0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("side view (walking direction to the right), root-relative, DTW-aligned")
+    fig.suptitle("side view, heading frame, root-relative, matched as the evaluator matches")
     fig.tight_layout()
     fig.savefig(out, dpi=80)
 
@@ -86,36 +79,28 @@ def main() -> int:
     motion, report = bvh_to_motion(args.shared / "cmu" / "07_01.bvh")
     ref = with_kinematics(load_motion(args.shared / "isaacgymenvs" / "amp_humanoid_walk.npy"))
     ours = with_kinematics(motion)
-    times = np.arange(0.0, ours.duration, 1.0 / ref.fps)
-    from motionprior.motion.motion import interpolate
-
-    pose = interpolate(ours, times)
-    ours60 = with_kinematics(type(ours)(ours.name, ours.source, ref.fps, False, pose["root_pos"],
-                                        pose["root_quat"], pose["joint_pos"]))
-    base = heading_of(ref.root_pos) - heading_of(ours60.root_pos)
-    bodies = ours60.body_pos
-    whole = min((dtw_pose_error(turn(bodies, base + d), ref.body_pos), d)
-                for d in np.deg2rad(np.arange(-10, 11)))
-    best = (np.inf, 0, len(bodies), 0.0)
-    for start in range(0, len(bodies) // 2, 2):
-        for end in range(len(bodies), len(bodies) // 2 + start, -2):
-            e = dtw_pose_error(turn(bodies[start:end], base + whole[1]), ref.body_pos)
-            if e < best[0]:
-                best = (e, start, end, whole[1])
-    _, start, end, d = best
-    seg = turn(bodies[start:end], base + d)
-    err, pi, pj = dtw_align(seg, ref.body_pos)
-    rel = lambda x: x - x[:, :1]  # noqa: E731
-    per_body = np.linalg.norm(rel(seg[pi]) - rel(ref.body_pos[pj]), axis=-1).mean(0)
+    reference = prepare_reference(ref.body_pos, ref.fps, ref.loop, ours.fps, "isaacgymenvs")
+    errors, index = reference_match(ours.body_pos, reference)
+    n = len(errors)
+    sums = np.concatenate([[0.0], np.cumsum(errors)])
+    start, end = min(((a, b) for a in range(n // 2 + 1) for b in range(a + n // 2, n + 1)),
+                     key=lambda w: (sums[w[1]] - sums[w[0]]) / (w[1] - w[0]))
+    seg, matched = local(ours.body_pos)[start:end], reference.heading[index[start:end]]
+    per_body = np.linalg.norm(seg - matched, axis=-1).mean(0)
+    world = ours.body_pos[start:end]
     args.out.mkdir(parents=True, exist_ok=True)
-    picture(seg, ref.body_pos, pi, pj, args.out / "07_01_vs_isaacgymenvs.png")
+    picture(seg, matched, args.out / "07_01_vs_isaacgymenvs.png")
     result = {
-        "dtw_whole_clip_m": whole[0], "dtw_best_segment_m": err,
-        "segment_frames_60fps": [start, end], "turn_deg": float(np.rad2deg(base + d)),
+        "measure": "reference_match, heading frame (evaluator 2)",
+        "reference_matched": reference.scheme,
+        "dtw_whole_clip_m": float(errors.mean()),
+        "dtw_best_segment_m": float(errors[start:end].mean()),
+        "segment_frames_120fps": [start, end],
         "per_body_m": dict(zip(BODY_NAMES, per_body.round(4).tolist(), strict=True)),
-        "speed_mps": {"ours_segment": speed(seg, ref.fps), "ref": speed(ref.body_pos, ref.fps)},
-        "steps": {"ours_segment": steps(seg), "ref": steps(ref.body_pos)},
-        "duration_s": {"ours_segment": (end - start) / ref.fps, "ref": ref.duration},
+        "speed_mps": {"ours_segment": speed(world, ours.fps),
+                      "ref": speed(ref.body_pos, ref.fps)},
+        "steps": {"ours_segment": steps(world), "ref": steps(ref.body_pos)},
+        "duration_s": {"ours_segment": (end - start) / ours.fps, "ref": ref.duration},
         "retarget": {k: v for k, v in vars(report).items() if k != "residual_per_point_m"},
     }
     (args.out / "07_01_vs_isaacgymenvs.json").write_text(json.dumps(result, indent=2) + "\n")

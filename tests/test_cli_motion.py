@@ -277,41 +277,70 @@ def test_convert_records_fixes(tmp_path: Path, capsys) -> None:
     assert m.loop and m.num_frames <= 39 and m.fps == pytest.approx(30.0)  # 78 frames -> 39
 
 
-def test_pose_error_self_and_delayed(tmp_path: Path, capsys) -> None:
-    assert main(["pose-error", "walk", "walk", "--dtw", "--json"]) == 0
+def _yawed(walk, angle: float):
+    """The clip turned by `angle` about the vertical through the origin."""
+    from motionprior.motion import quat as Q
+
+    q = Q.quat_from_axis_angle(np.array([0.0, 0.0, 1.0]), np.array(angle))
+    qs = np.broadcast_to(q, walk.root_quat.shape)
+    return walk.with_frames(root_pos=Q.quat_rotate(qs, walk.root_pos),
+                            root_quat=Q.quat_mul(qs, walk.root_quat))
+
+
+def test_pose_error_self_half_a_cycle_late_and_yawed(tmp_path: Path, capsys) -> None:
+    assert main(["pose-error", "walk", "walk", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["time_aligned_m"] == 0.0 and r["dtw_m"] == 0.0
-    # the same clip, starting after holding its first pose for 6 frames
+    assert r["time_aligned_m"] == 0.0 and r["dtw_m"] < 2e-3
+    assert r["frame"] == "heading frame" and r["ref_matched"].startswith("tiled")
+    # the walk starting half a cycle later, as a non-looping clip: the phase costs nothing
     walk = load_motion("walk")
-    idx = np.concatenate([np.zeros(6, dtype=int), np.arange(39)])
-    delayed = walk.with_frames(root_pos=walk.root_pos[idx], root_quat=walk.root_quat[idx],
-                               joint_pos=walk.joint_pos[idx], loop=False)
-    path = save_npz(delayed, tmp_path / "delayed.npz")
-    assert main(["pose-error", "walk", str(path), "--dtw", "--json"]) == 0
+    idx = (np.arange(39) + 19) % 38
+    late = walk.with_frames(root_pos=walk.root_pos[idx], root_quat=walk.root_quat[idx],
+                            joint_pos=walk.joint_pos[idx], loop=False)
+    path = save_npz(late, tmp_path / "late.npz")
+    assert main(["pose-error", "walk", str(path), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["aligned_frames"] == 39 and r["time_aligned_m"] > 0.02
-    assert r["dtw_m"] < 1e-9
-    assert main(["pose-error", "walk", str(path)]) == 0
-    text = capsys.readouterr().out
-    assert text.startswith("time-aligned pose error: ") and "DTW" not in text
+    assert r["aligned_frames"] == 39 and r["time_aligned_m"] > 0.05
+    assert r["dtw_m"] < 3e-3
     # a BVH clip loads as `motion info` loads it: humanoid28's own skeleton converts exactly
     bvh = tmp_path / "walk.bvh"
     bvh.write_text(format_bvh(to_bvh(walk.root_pos, walk.root_quat, walk.joint_pos, walk.fps)))
-    assert main(["pose-error", str(bvh), str(path), "--dtw", "--json"]) == 0
+    assert main(["pose-error", str(bvh), str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dtw_m"] < 3e-3
+    # facing another way: nothing in the heading frame, the turn itself in world axes
+    turned = save_npz(_yawed(walk, 1.2), tmp_path / "turned.npz")
+    assert main(["pose-error", "walk", str(turned)]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("pose error (heading frame), phase-robust DTW: 0.00")
+    assert "headings aligned" in text
+    assert main(["pose-error", "walk", str(turned), "--world", "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
-    assert r["time_aligned_m"] > 0.02 and r["dtw_m"] < 1e-5
+    assert r["frame"] == "world axes" and r["dtw_m"] > 0.1
 
 
 def test_pose_error_resamples_ref_to_pred_fps(tmp_path: Path, capsys) -> None:
-    from motionprior.cli.motion_cmd import resample_to
+    from motionprior.motion.motion import resample
 
     walk = load_motion("walk")
-    fast = resample_to(walk, 2 * walk.fps, walk.duration)  # 77 frames at ~60 fps
+    fast = resample(walk, 2 * walk.fps)  # 77 frames at ~60 fps
     path = save_npz(fast, tmp_path / "walk60.npz")
     assert main(["pose-error", "walk", str(path), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["ref_resampled"] and r["aligned_frames"] == 39
     assert r["time_aligned_m"] < 1e-6  # back at walk's own frame times
+    assert r["dtw_m"] < 2e-3
+
+
+def test_pose_error_cmu_walk_against_isaacgymenvs_walk(shared_data: Path, capsys) -> None:
+    # CMU 07_01 walks along -y, the IsaacGymEnvs walk along +x: the same gait once headings
+    # agree (e5b0c69's world-axes, endpoint-pinned DTW printed 0.236 m)
+    args = ["pose-error", str(shared_data / "cmu" / "07_01.bvh"),
+            str(shared_data / "isaacgymenvs" / "amp_humanoid_walk.npy"), "--json"]
+    assert main(args) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert 0.02 < r["dtw_m"] <= 0.06
+    assert main([*args, "--world"]) == 0
+    assert json.loads(capsys.readouterr().out)["dtw_m"] > 0.15
 
 
 def test_help_comes_from_docstrings(capsys) -> None:
@@ -319,4 +348,4 @@ def test_help_comes_from_docstrings(capsys) -> None:
     out = capsys.readouterr().out
     assert "motionprior motion convert" in out and "Drop frames repeating" in out
     assert main(["pose-error", "--help"]) == 0
-    assert "dynamic time warping" in capsys.readouterr().out
+    assert "Phase-robust DTW" in capsys.readouterr().out

@@ -56,12 +56,18 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     report = (out / "report.md").read_text()
     assert "| amp | 2 |" in report and "| hierarchical | 2 |" in report
     assert "not distinguishable from amp" in report
-    assert (out / "runs" / "amp-s0" / "eval_best.json").exists() == (
-        out / "runs" / "amp-s0" / "best.pt").exists()
-    # the clip played back scores 0 against itself, under amp-s0's env config
+    run0 = out / "runs" / "amp-s0"
+    assert json.loads((run0 / "eval.json").read_text())["evaluator"] == 2
+    assert json.loads((run0 / "eval_seed2.json").read_text())["eval_seed"] == 4321
+    # 2 iterations of 256 samples: of the 5 final checkpoints only the end's falls in them
+    tail = json.loads((run0 / "eval_tail.json").read_text())["checkpoints"]
+    assert [c["samples"] for c in tail] == [512] and "seed2" in results["runs"][0]
+    # the clip played back scores ~0 against itself, under amp-s0's env config
     kept = json.loads((out / "playback.json").read_text())
     assert kept["inputs"]["env_of"] == "amp-s0" and kept["scores"] == results["playback"]
-    assert kept["scores"]["dtw_local_pose_error_m"] == 0.0
+    assert kept["scores"]["local_pose_error_m"] == 0.0
+    assert kept["scores"]["dtw_local_pose_error_m"] < 2e-3
+    assert "## Noise budget" in report and "| evaluation seed |" in report
     assert "| walk played back | – | 0.000 |" in report
     # the evaluated policy is kept small for the commit: the last checkpoint's weights
     final = torch.load(out / "runs" / "amp-s0" / "final_policy.pt", weights_only=True)
@@ -84,6 +90,21 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     assert "amp-s0: finished, skipped" in p.stdout
     assert "amp-s1: resuming" in p.stdout
+
+    # an older evaluator's run is re-scored from its committed final policy, nothing trained
+    old = json.loads((run0 / "eval.json").read_text())
+    (run0 / "eval.json").write_text(json.dumps({**old, "evaluator": 1}))
+    (run0 / "eval_best.json").write_text("{}")
+    (run0 / "last.pt").unlink()
+    p = subprocess.run(CLI + [*args, "--reevaluate"], capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "amp-s0: re-evaluating final_policy.pt" in p.stdout
+    assert "amp-s1: finished, skipped" in p.stdout
+    new = json.loads((run0 / "eval.json").read_text())
+    assert new["evaluator"] == 2 and new["dtw_local_pose_error_m"] == pytest.approx(
+        old["dtw_local_pose_error_m"])
+    assert not (run0 / "eval_best.json").exists() and not (run0 / "last.pt").exists()
 
 
 def test_compare_bad_input(tmp_path: Path) -> None:
@@ -108,16 +129,21 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     from motionprior.eval.report import write_report
 
     def run(variant, seed, dtw, fall):
+        walking = {"dtw_local_pose_error_m": dtw, "dtw_local_pose_error_m/walk": dtw,
+                   "dtw_local_pose_error_m/other/walk2": 0.7, "fall_rate": fall}
         return {"variant": variant, "seed": seed, "run": str(tmp_path / f"{variant}{seed}"),
-                "dtw_local_pose_error_m": dtw, "local_pose_error_m": dtw,
-                "dtw_pose_error_m": 9.0, "fall_rate": fall,
-                "dtw_local_pose_error_m/walk": dtw, "dtw_local_pose_error_m/other/walk2": 0.7,
+                "dtw_local_pose_error_m": dtw + 0.5, "local_pose_error_m": dtw,
+                "dtw_pose_error_m": 9.0, "fall_rate": 0.25,
+                "dtw_local_pose_error_m/walk": dtw, "dtw_local_pose_error_m/other/walk2": 0.8,
+                **{f"walking/{k}": v for k, v in walking.items()},
                 "samples": 1000, "wall_clock_s": 60.0}
 
     results = [run("amp", 0, 0.05, 0.0), run("amp", 1, 0.06, 0.1),
                run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9),
                run("hierarchical", 0, 0.045, 0.0), run("hierarchical", 1, 0.055, 0.0)]
-    results[0]["best"] = {"dtw_local_pose_error_m": 0.0412, "fall_rate": 0.0}
+    # amp-s0 kept 2 final checkpoints (its score: their mean) and has a second eval seed
+    results[0]["tail"] = [{"dtw_local_pose_error_m": 0.046}, {"dtw_local_pose_error_m": 0.05}]
+    results[0]["seed2"] = {"dtw_local_pose_error_m": 0.052}
     results[0]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": False,
                                               "host_cores": 2, "cpu": "Test CPU @ 2GHz"}]}
     results[1]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": True,
@@ -137,25 +163,30 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     write_report(args, results, remaining=("amp-s2",), playback=playback)
     text = (tmp_path / "report.md").read_text()
     table, versus = text.split("| arm | against amp")
-    table, world = table.split("Secondary, the AMP formula's world axes")
-    assert "| 9.000 ± 0.000 |" in world and "9.000" not in table  # dtw_pose_error_m
+    table, world = table.split("### World axes")
+    table, task = table.split("### Under the task's own commands")
+    assert "| 9.000 ± 0.000 |" in world and "9.000" not in table + task  # dtw_pose_error_m
+    # walking is primary: its numbers, not the task's (dtw + 0.5, other/walk2 0.8)
+    assert "| 0.548 ± 0.006 |" not in table and "| 0.800 ± 0.000 |" in task
     # the played-back row: its pose errors in their columns, '–' where it has none
     assert "| walk played back | – | 0.000 | 0.031 | – |" in table
-    assert "| walk played back | – | 0.000 |\n" in world
+    assert "| walk played back | – | 0.000 | – |\n" in world
     # a reference that is the training clip repeats "DTW vs training clip": left out
-    assert "DTW vs walk " not in text and "| DTW vs other/walk2 (m) |" in table
+    assert "DTW vs walk " not in text and "| walking: DTW vs other/walk2 (m) |" in table
     rows = {line.split("|")[1].strip(): line for line in table.splitlines()
             if line.startswith("| ")}
     against = {line.split("|")[1].strip(): line for line in versus.splitlines()
                if line.startswith("| ")}
     assert "did not learn to walk" in against["tracking"]
     assert "did not learn to walk" not in against["amp"]
-    # the fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
+    # amp-s0 scores the mean of its final checkpoints, 0.048: amp's mean is 0.054
+    assert rows["amp"].startswith("| amp | 2 | 0.054 ± ")
+    # the walking fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
     assert "0.050 [0.000, 0.685]" in rows["amp"]
     assert rows["amp"].endswith("| 1,000 | 1 |")  # samples and training minutes per run
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
-    # tracking - amp = 0.195 m; Welch: se = sqrt(0.005/2 + 0.00005/2) = 0.0502, df ~ 1 -> t 12.706
-    assert "0.1950 m higher than amp (95% CI -0.4435 to +0.8335 m), p = 0.333" in text
+    # tracking - amp = 0.196 m; Welch: se = sqrt(0.005/2 + 0.000072/2) = 0.05036, t 12.706
+    assert "0.1960 m higher than amp (95% CI -0.4439 to +0.8359 m), p = 0.333" in text
     assert "not distinguishable from amp" in against["tracking"]
     assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
     assert ("Commits of the runs: abcdef0, abcdef0 (dirty); machines: 2 cores, Test CPU @ 2GHz; "
@@ -166,17 +197,23 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "every seed on the same side" not in against["hierarchical"]
     per_run = {line.split("|")[1].strip(): line for line in text.split("### Per run")[1]
                .splitlines() if line.startswith("| ")}
-    assert "| 0.0500 | 0.0000 | 0.0412 | 0.0000 |" in per_run["amp-s0"]
-    assert "| 0.0600 | 0.1000 | – | – |" in per_run["amp-s1"]
+    assert "| 0.0500 | 0.0520 | 0.0480 (2) | 0.0000 | 0.5500 |" in per_run["amp-s0"]
+    assert "| 0.0600 | – | – | 0.1000 | 0.5600 |" in per_run["amp-s1"]
+    # the noise budget: eval seed (0.05 - 0.052)^2 / 2 -> sd 1.4 mm; checkpoints 0.046, 0.05:
+    # sd 2.83 mm observed, less the evaluation part: sqrt(8e-6 - 2e-6) = 2.4 mm
+    noise = text.split("## Noise budget")[1].split("## Answer")[0]
+    assert "| evaluation seed | 1.4 | 1 |" in noise and "| checkpoint | 2.4 | 1 |" in noise
     # fall-free and <= 0.10 m at 1M on both seeds; 0.05 m: seed 0 at 2M, seed 1 at 3M
     assert "| 1.0M; 2/2 | 1.0M; 2/2 | 2.5M; 2/2 |" in against["amp"]
     assert "| –; 0/2 |" in against["tracking"]  # no periodic evaluations
     # the README's summary: the main table with its played-back row, then the answer paragraph
     summary = (tmp_path / "summary.md").read_text()
     rows_md, paragraph = summary.rstrip("\n").split("\n\n")
-    assert rows_md in text and rows_md.startswith("| arm | seeds | DTW vs training clip (m) |")
-    assert rows_md.endswith("| walk played back | – | 0.000 | 0.031 | – | – | – | – |")
+    assert rows_md in text
+    assert rows_md.startswith("| arm | seeds | walking: DTW vs training clip (m) |")
+    assert rows_md.endswith("| walk played back | – | 0.000 | 0.031 | – | – | – |")
     assert paragraph.startswith("**Interim: 1 run(s) still to run.**") and paragraph in text
+    assert "resolves differences of" in paragraph
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
     assert (tmp_path / "fall_rate.png").stat().st_size > 0
 
@@ -211,11 +248,13 @@ def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path
 
 
 def test_answer_names_resolved_changes_and_the_custom_data() -> None:
-    from motionprior.eval.report import answer, summarise
+    from motionprior.eval.report import summarise
+    from motionprior.eval.verdicts import answer
 
     def runs(variant, values, fall=0.0, task=0.9):
         return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
-                 "dtw_local_pose_error_m": v, "fall_rate": fall, "task_reward": task}
+                 "walking/dtw_local_pose_error_m": v, "walking/fall_rate": fall,
+                 "task_reward": task}
                 for i, v in enumerate(values)]
 
     amp = [0.090, 0.091, 0.092, 0.093, 0.094]
@@ -224,7 +263,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
                + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9)
                + runs("tracking", [v - 0.04 for v in amp]))
     summary = summarise(results)
-    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
+    text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
     assert "fall rate at most 0.000 on every seed" in text
     # 5 vs 5 seeds all apart: p = 2/252; interval 0.02 ± 0.0023 m
@@ -241,11 +280,11 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     assert "p = 0.008), resolved. Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
-    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
+    text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("No change to AMP lowers the error distinguishably from amp; the largest lowering "
             "is adaptive (0.0008 m lower") in text
     assert "Task reward (heading following): adaptive 0.850, amp 0.900." in text
-    interim = answer(summary, "dtw_local_pose_error_m", "x (m)", "10M", 3)
+    interim = answer(summary, "walking/dtw_local_pose_error_m", "x (m)", "10M", 3)
     assert interim.startswith("**Interim: 3 run(s) still to run.**")
 
 
@@ -259,24 +298,27 @@ def test_provenance_names_the_machine() -> None:
 
 
 def test_one_seed_a_side_claims_no_ordering() -> None:
-    from motionprior.eval.report import separated, summarise, verdict
+    from motionprior.eval.report import summarise
+    from motionprior.eval.verdicts import separated, verdict
 
     assert not separated([0.06], [0.09]) and separated([0.06, 0.07], [0.09, 0.08])
     summary = summarise([{"variant": "amp", "seed": 0, "run": "/nonexistent/a",
-                          "dtw_local_pose_error_m": 0.09},
+                          "walking/dtw_local_pose_error_m": 0.09},
                          {"variant": "adaptive", "seed": 0, "run": "/nonexistent/b",
-                          "dtw_local_pose_error_m": 0.06}])
+                          "walking/dtw_local_pose_error_m": 0.06}])
     line = verdict("adaptive", summary["adaptive"])
     assert line == ("0.0300 m lower than amp, p = 1.000, g undefined: not distinguishable "
                     "from amp")
 
 
 def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0() -> None:
-    from motionprior.eval.report import answer, is_real, summarise, verdict
+    from motionprior.eval.report import summarise
+    from motionprior.eval.verdicts import answer, is_real, verdict
 
     def runs(variant, values):
         return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
-                 "dtw_local_pose_error_m": v, "fall_rate": 0.0} for i, v in enumerate(values)]
+                 "walking/dtw_local_pose_error_m": v, "walking/fall_rate": 0.0}
+                for i, v in enumerate(values)]
 
     summary = summarise(runs("amp", [0.090, 0.092, 0.094])
                         + runs("hierarchical", [0.070, 0.072, 0.074])  # apart, narrow
@@ -293,9 +335,13 @@ def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0(
     assert verdict("adaptive", summary["adaptive"]).endswith(
         "every seed on the same side of every amp seed, but the 95% interval includes 0: "
         "not distinguishable from amp")
-    text = answer(summary, "dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
+    text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0245 to "
             "-0.0155 m, p = 0.100)") in text
+    # with 3 seeds a side no permutation p can pass 0.05 / 3
+    assert ("No 'resolved' difference here survives a Bonferroni correction over the 3 "
+            "comparisons with amp (it needs p < 0.017; their permutation p is 0.100 or "
+            "more).") in text
 
 
 

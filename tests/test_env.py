@@ -314,3 +314,23 @@ def test_heading_errors_by_hand():
     err = heading_errors(direction, speed, vel)
     torch.testing.assert_close(err, torch.tensor([[0.5, np.pi / 4], [2.0, np.pi],
                                                   [0.0, 0.0]]))
+
+
+def test_walking_command_keeps_the_initial_facing_and_one_speed():
+    from motionprior.env import rotations as R
+    from motionprior.env.tasks import walking_command
+
+    cfg = walking_command(TaskConfig(name="heading"), 0.99)
+    task = HeadingTask(cfg, 3, torch.device("cpu"))
+    g = torch.Generator().manual_seed(0)
+    yaw = torch.tensor([0.3, -2.0, 1.5])
+    quat = torch.stack([torch.cos(yaw / 2), 0 * yaw, 0 * yaw, torch.sin(yaw / 2)], -1)
+    task.reset(torch.arange(3), quat, g)
+    for _ in range(500):  # a heading task would have redrawn about 3 times per world
+        task.step(g)
+    torch.testing.assert_close(task.angle, R.heading(quat))
+    torch.testing.assert_close(task.speed, torch.full((3,), 0.99))
+    # the training task does turn
+    turning = HeadingTask(TaskConfig(name="heading"), 3, torch.device("cpu"))
+    turning.reset(torch.arange(3), quat, g)
+    assert not torch.allclose(turning.angle, R.heading(quat))

@@ -1,17 +1,23 @@
-"""Tests for the AMP pose error and its DTW variant."""
+"""Tests for the AMP pose error and the warped match under `reference_match` (its properties
+on real clips are in test_pose_error_properties.py)."""
 
 from __future__ import annotations
+
+import itertools
 
 import numpy as np
 import pytest
 
 from motionprior.motion.pose_error import (
-    dtw_align,
-    dtw_pose_error,
+    STEP_MAX,
+    STEP_MIN,
     heading_frame,
-    pose_cost_matrix,
     pose_error,
     pose_error_per_frame,
+    prepare_reference,
+    reference_error,
+    reference_match,
+    warped_match,
 )
 
 
@@ -29,17 +35,6 @@ def _walker(t: np.ndarray) -> np.ndarray:
     arm = np.stack([0.3 * np.sin(w * t), 0.2 + 0 * t, 0.4 + 0.05 * np.cos(w * t)], axis=-1)
     leg = np.stack([0.4 * np.sin(w * t + np.pi), -0.1 + 0 * t, -0.8 + 0 * t], axis=-1)
     return np.stack([root, root + arm, root + leg], axis=1)
-
-
-def _naive_dtw(cost: np.ndarray) -> float:
-    """Textbook O(NM) double loop, as an independent reference for the accumulated cost."""
-    n, m = cost.shape
-    acc = np.full((n + 1, m + 1), np.inf)
-    acc[0, 0] = 0.0
-    for i in range(1, n + 1):
-        for j in range(1, m + 1):
-            acc[i, j] = cost[i - 1, j - 1] + min(acc[i - 1, j], acc[i, j - 1], acc[i - 1, j - 1])
-    return float(acc[n, m])
 
 
 # --------------------------------------------------------------------------- time-aligned
@@ -64,7 +59,6 @@ def test_root_index_other_than_zero() -> None:
 def test_identical_is_zero() -> None:
     x = _walker(np.arange(50.0))
     assert pose_error(x, x) == 0.0
-    assert dtw_pose_error(x, x) == 0.0
 
 
 def test_translated_copy_is_zero() -> None:
@@ -78,93 +72,80 @@ def test_translated_copy_is_zero() -> None:
     assert pose_error(x, bent) == pytest.approx(0.1)  # 0.3 / J with J = 3
 
 
-# --------------------------------------------------------------------------- DTW
+# --------------------------------------------------------------------------- warped match
 
 
-def test_hand_worked_3x3_dtw() -> None:
-    # Body-1 x offsets a = (0, 2, 6) vs b = (0, 6, 6) give C = |a_i - b_j| / 2:
-    #   [[0, 3, 3],
-    #    [1, 2, 2],
-    #    [3, 0, 0]]
-    # Accumulated D = [[0, 3, 6], [1, 2, 4], [4, 1, 1]]; the unique optimal path is
-    # (0,0) -> (1,0) -> (2,1) -> (2,2) with total 0 + 1 + 0 + 0 = 1 over 4 cells.
-    pred = _two_body([[0, 0, 0], [2, 0, 0], [6, 0, 0]])
-    ref = _two_body([[0, 0, 0], [6, 0, 0], [6, 0, 0]])
-    np.testing.assert_allclose(pose_cost_matrix(pred, ref), [[0, 3, 3], [1, 2, 2], [3, 0, 0]])
-    cost, pi, pj = dtw_align(pred, ref)
-    np.testing.assert_array_equal(pi, [0, 1, 2, 2])
-    np.testing.assert_array_equal(pj, [0, 0, 1, 2])
-    assert cost == pytest.approx(0.25)
-    assert pose_error(pred, ref) == pytest.approx(2 / 3)  # diagonal: (0 + 2 + 0) / 3
+def _brute_force(cost: np.ndarray, periodic: bool) -> float:
+    """Every start and every sequence of steps, enumerated: the independent reference."""
+    n, m = cost.shape
+    best = np.inf
+    for start in range(m):
+        for steps in itertools.product(range(STEP_MIN, STEP_MAX + 1), repeat=n - 1):
+            j = start + np.concatenate([[0], np.cumsum(steps)]).astype(int)
+            if not periodic and j[-1] >= m:
+                continue
+            best = min(best, cost[np.arange(n), j % m].sum())
+    return best
 
 
-def test_time_shift_with_held_ends_is_exactly_zero() -> None:
-    # Motion that holds its first and last pose: delaying it 5 frames keeps every frame of
-    # one sequence present in the other, so DTW must find a zero-cost alignment.
-    t = np.clip(np.arange(80.0) - 10, 0, 60)
-    a = _walker(t)
-    b = _walker(np.clip(np.arange(80.0) - 15, 0, 60))
-    assert dtw_pose_error(a, b) < 1e-9
-    assert pose_error(a, b) > 0.02
-
-
-def test_time_shifted_periodic_motion() -> None:
-    walk = _walker(np.arange(125.0))
-    pred, ref = walk[:-5], walk[5:]  # shifted 5 frames, trimmed to the overlap
-    aligned = pose_error(pred, ref)
-    warped, pi, pj = dtw_align(pred, ref)
-    assert aligned > 0.05
-    # Only the 5 unmatched frames at each end cost anything; the middle matches exactly.
-    assert warped < 0.1 * aligned
-    middle = (pi >= 5) & (pj < len(ref) - 5)
-    np.testing.assert_array_equal(pi[middle] - pj[middle], 5)
-
-
-def test_dtw_never_exceeds_time_aligned() -> None:
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        a = rng.normal(size=(12, 4, 3))
-        b = a + rng.normal(scale=0.3, size=a.shape)
-        assert dtw_pose_error(a, b) <= pose_error(a, b) + 1e-12
-
-
-def test_matches_naive_dp_and_path_is_valid() -> None:
+def test_warped_match_equals_brute_force_and_its_path_is_valid() -> None:
     rng = np.random.default_rng(1)
-    for n, m in [(1, 1), (1, 5), (6, 1), (7, 11), (13, 9)]:
-        a = rng.normal(size=(n, 3, 3))
-        b = rng.normal(size=(m, 3, 3))
-        cost, pi, pj = dtw_align(a, b)
-        c = pose_cost_matrix(a, b)
-        assert c[pi, pj].sum() == pytest.approx(_naive_dtw(c), rel=1e-12)
-        assert cost == pytest.approx(c[pi, pj].sum() / len(pi))
-        assert (pi[0], pj[0], pi[-1], pj[-1]) == (0, 0, n - 1, m - 1)
-        steps = np.stack([np.diff(pi), np.diff(pj)], axis=1)
-        assert {tuple(s) for s in steps} <= {(1, 0), (0, 1), (1, 1)}
+    for n, m, periodic in [(1, 5, False), (3, 20, False), (4, 30, False), (3, 9, True),
+                           (4, 13, True), (2, 2, False)]:
+        cost = rng.uniform(size=(n, m))
+        total, path = warped_match(cost, periodic)
+        want = _brute_force(cost, periodic)
+        if not np.isfinite(want):
+            assert total == np.inf and (path == -1).all()
+            continue
+        assert total == pytest.approx(want, rel=1e-12)
+        assert cost[np.arange(n), path].sum() == pytest.approx(total, rel=1e-12)
+        steps = np.diff(path) % m if periodic else np.diff(path)
+        assert np.all((steps >= STEP_MIN) & (steps <= STEP_MAX))
 
 
-def test_window() -> None:
-    rng = np.random.default_rng(2)
-    a = rng.normal(size=(10, 3, 3))
-    b = rng.normal(size=(10, 3, 3))
-    # A zero-width band on equal lengths allows only the diagonal.
-    assert dtw_pose_error(a, b, window=0) == pytest.approx(pose_error(a, b))
-    _, pi, pj = dtw_align(a, b, window=2)
-    assert np.all(np.abs(pi - pj) <= 2)
-    assert dtw_pose_error(a, b, window=2) >= dtw_pose_error(a, b) - 1e-12
-    # Unequal lengths stay feasible: the band is widened by the length difference.
-    cost, pi, pj = dtw_align(a[:6], b, window=0)
-    assert np.isfinite(cost) and np.all((pi - pj >= -4) & (pi - pj <= 0))
-    with pytest.raises(ValueError, match="window"):
-        dtw_align(a, b, window=-1)
+def test_hand_worked_warped_match() -> None:
+    # 3 frames against 12 samples, cost 0 on a path 1 -> 4 -> 10 (steps 3 and 6), 1 elsewhere:
+    # the free start finds it; a path needing a step of 9 (> STEP_MAX) is not allowed
+    cost = np.ones((3, 12))
+    cost[0, 1] = cost[1, 4] = cost[2, 10] = 0.0
+    total, path = warped_match(cost, periodic=False)
+    assert total == 0.0 and path.tolist() == [1, 4, 10]
+    cost = np.ones((2, 12))
+    cost[0, 1] = cost[1, 10] = 0.0
+    assert warped_match(cost, periodic=False)[0] == 1.0
+    # periodic: the path may wrap from sample 10 to sample 2 (a step of 4 around 12)
+    cost = np.ones((2, 12))
+    cost[0, 10] = cost[1, 2] = 0.0
+    assert warped_match(cost, periodic=True) == (0.0, pytest.approx(np.array([10, 2])))
+    assert warped_match(cost, periodic=False)[0] == 1.0
 
 
-def test_600x600_aligns_a_time_shifted_copy_exactly() -> None:
-    # a 20 s episode at 30 Hz against a copy delayed by 5 frames: DTW finds the shift
-    rng = np.random.default_rng(3)
-    a = np.cumsum(rng.normal(size=(605, 15, 3)), axis=0)
-    _, pi, pj = dtw_align(a[5:], a[:600])
-    pairs = set(zip(pi.tolist(), pj.tolist(), strict=True))
-    assert {(i, i + 5) for i in range(595)} <= pairs
+def test_walker_against_itself_at_any_phase() -> None:
+    # a 40-frame cycle (closed: frame 40 is frame 0) tiled; rollouts from 8 phases at the rate
+    cycle = _walker(np.arange(41.0))
+    ref = prepare_reference(cycle, fps=30.0, loop=True, rate=30.0, hips=(1, 2))
+    assert ref.periodic and ref.world.shape == (160, 3, 3)
+    for k in range(8):
+        roll = _walker(np.arange(200.0) + 5 * k + 0.5)
+        assert reference_error(roll, ref, heading=False) < 2e-3
+    # not looping and cut at 30 of 40 frames: matched by segments of half its length
+    cut = prepare_reference(cycle[:31], fps=30.0, loop=False, rate=30.0, hips=(1, 2))
+    assert not cut.periodic and cut.closure_m > 0.1
+    errors, _ = reference_match(_walker(np.arange(100.0)), cut, heading=False)
+    assert errors.shape == (100,) and errors.mean() > 1e-3
+
+
+def test_reference_validation() -> None:
+    with pytest.raises(ValueError, match="at least 2 frames"):
+        prepare_reference(np.zeros((1, 3, 3)), 30.0, False, 30.0, hips=(1, 2))
+    with pytest.raises(ValueError, match="NaN"):
+        prepare_reference(np.full((5, 3, 3), np.nan), 30.0, False, 30.0, hips=(1, 2))
+    with pytest.raises(ValueError, match="positive"):
+        prepare_reference(np.zeros((5, 3, 3)), 0.0, False, 30.0, hips=(1, 2))
+    ref = prepare_reference(_walker(np.arange(41.0)), 30.0, True, 30.0, hips=(1, 2))
+    with pytest.raises(ValueError, match="body count mismatch"):
+        reference_match(np.zeros((4, 5, 3)), ref, heading=False)
 
 
 # --------------------------------------------------------------------------- validation
@@ -188,14 +169,6 @@ def test_600x600_aligns_a_time_shifted_copy_exactly() -> None:
 def test_validation(pred: np.ndarray, ref: np.ndarray, kwargs: dict, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         pose_error(pred, ref, **kwargs)
-
-
-def test_dtw_validation_allows_length_mismatch_only() -> None:
-    assert dtw_pose_error(np.zeros((3, 2, 3)), np.zeros((5, 2, 3))) == 0.0
-    with pytest.raises(ValueError, match="body count mismatch"):
-        dtw_pose_error(np.zeros((3, 2, 3)), np.zeros((3, 4, 3)))
-    with pytest.raises(ValueError, match="NaN"):
-        dtw_pose_error(np.zeros((3, 2, 3)), np.full((5, 2, 3), np.nan))
 
 
 def _yaw(x: np.ndarray, angles: np.ndarray) -> np.ndarray:

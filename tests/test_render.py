@@ -137,3 +137,22 @@ def test_render_rejects_odd_size(tmp_path):
                                  "161"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "even" in proc.stderr
     assert not (tmp_path / "x.mp4").exists()
+
+
+def test_overlay_error_is_the_evaluators_match_of_each_episode(tiny_run) -> None:
+    # no GL needed: the overlay's numbers, per frame at the policy's own rate
+    from motionprior.eval.policy_eval import prepared
+    from motionprior.motion.pose_error import reference_match
+    from motionprior.sim.kinematics import body_positions, fk_model
+    from motionprior.viz.playback import PolicySource
+
+    source = PolicySource(tiny_run)
+    pb = source.playback(0, fps=30.0, seconds=3.0, worlds=2, random_start=True, seed=3)
+    bodies = body_positions(fk_model(), pb.qpos.reshape(-1, pb.qpos.shape[-1]))
+    bodies = bodies.reshape(pb.num_frames, pb.num_worlds, -1, 3)
+    ref = prepared(source.library.motions[0], 1 / 30.0)
+    for w in range(pb.num_worlds):
+        first = pb.resets[:, w] == 0  # the world's first episode
+        want = reference_match(bodies[first, w], ref)[0]
+        np.testing.assert_allclose(pb.pose_error[first, w], want, atol=1e-9)
+        assert pb.pose_error[first, w].mean() > 0.01  # an untrained policy is far off

@@ -89,6 +89,12 @@ def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_librar
     # the heading task's errors: an untrained policy barely moves toward 0.8-1.3 m/s targets
     assert 0.3 < ev["heading_speed_error_mps"] < 2.0
     assert 0.0 <= ev["heading_direction_error_rad"] <= math.pi
+    # evaluated again walking: from the same starts, at the training clip's mean speed
+    walking = ev["walking"]
+    assert ev["evaluator"] == 2
+    assert walking["speed_mps"] == pytest.approx(walk_library.motions[0].mean_root_speed)
+    assert walking["episodes"] == 2 and 0.0 <= walking["fall_rate"] <= 1.0
+    assert walking["dtw_local_pose_error_m"] != ev["dtw_local_pose_error_m"]
 
 
 def test_toy_amp_learns_demo_velocity() -> None:
@@ -213,8 +219,9 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     bvh.write_text(format_bvh(bvh_humanoid28.to_bvh(walk.root_pos, walk.root_quat,
                                                     walk.joint_pos, walk.fps)))
     refs, _ = evaluate_checkpoint(tmp_path / "slim", 2, 1.0, (str(once), str(bvh)), None)
-    copy = refs[f"dtw_pose_error_m/{reference_name(bvh)}"]
-    assert copy == pytest.approx(refs[f"dtw_pose_error_m/{reference_name(once)}"], abs=1e-4)
+    copy = refs[f"dtw_local_pose_error_m/{reference_name(bvh)}"]
+    assert copy == pytest.approx(refs[f"dtw_local_pose_error_m/{reference_name(once)}"],
+                                 abs=1e-4)
     assert copy > 0.01
 
 

@@ -29,6 +29,8 @@ class CompareArgs:
     tracking arm has none: its reference fixes the path."""
     seeds: int = 3
     """Seeds per variant."""
+    first_seed: int = 0
+    """Seed of each variant's first run (runs are named VARIANT-sSEED)."""
     budget: str = "30m"
     """Per-run budget: wall-clock ('30m', '2h', '90s') or samples ('500k', '5M', '200000');
     'm' is minutes, 'M' millions of samples."""
@@ -56,6 +58,13 @@ class CompareArgs:
     fresh clone continues with the rest."""
     report_only: bool = False
     """Train nothing: write the report from the finished runs (listing the remaining ones)."""
+    reevaluate: bool = False
+    """Train nothing: re-score finished runs whose evaluations predate the current evaluator,
+    from their committed final policies, and evaluate runs whose training finished without an
+    evaluation (with --commit, each run is committed as it is done)."""
+    noise_from: tuple[Path, ...] = ()
+    """Other comparison folders in the same setting whose runs kept final checkpoints: their
+    evaluation-seed and checkpoint parts join this comparison's noise budget."""
 
 
 FINAL_POLICY = "final_policy.pt"
@@ -133,6 +142,16 @@ def git_commit(paths: list[Path], message: str) -> None:
               "hand", file=sys.stderr)
 
 
+def trained(run: Path) -> bool:
+    """The run's last.pt reached its sample budget (its training is over)."""
+    from motionprior.train.checkpoint import load_policy
+
+    if not (run / "last.pt").exists():
+        return False
+    cfg, state, _ = load_policy(run / "last.pt")
+    return state["trainer"]["samples"] >= cfg.max_samples
+
+
 def _validate(args: CompareArgs, variants: list[str]) -> str | None:
     """The first problem with the arguments, as an error line, or None."""
     from motionprior.train.data import build_library
@@ -146,7 +165,7 @@ def _validate(args: CompareArgs, variants: list[str]) -> str | None:
                 "add amp-data to --variants")
     try:
         parse_budget(args.budget)
-        if not args.report_only:  # a report needs the runs' artifacts, not the clips
+        if not (args.report_only or args.reevaluate):  # runs' artifacts, not the clips
             build_library(args.motion)
             if args.dataset:
                 build_library(args.dataset)
@@ -157,11 +176,12 @@ def _validate(args: CompareArgs, variants: list[str]) -> str | None:
 
 def main(argv: list[str]) -> int:
     """Train every (variant, seed) with the same budget, one after another, evaluate each final
-    policy (and best.pt, labelled) with the same evaluator, and write report.md, results.json
+    policy with the same evaluator (`train.final_eval`), and write report.md, results.json
     and learning curves. Resumable: finished runs (an eval.json) are skipped, interrupted ones
     resumed from last.pt where this machine has it, else restarted."""
+    from motionprior.eval.policy_eval import EVALUATOR
     from motionprior.train.checkpoint import export_policy
-    from motionprior.train.evaluation import evaluate_checkpoint
+    from motionprior.train.final_eval import evaluate_run, read_run
     from motionprior.train.run import resume_training, run_training
 
     args = tyro.cli(CompareArgs, args=argv, prog="motionprior compare", description=main.__doc__)
@@ -180,12 +200,29 @@ def main(argv: list[str]) -> int:
     results, remaining = [], []
     # seed-major, so that a comparison interrupted between sittings has every arm at the same
     # number of seeds
-    for seed, variant in ((s, v) for s in range(args.seeds) for v in variants):
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    for seed, variant in ((s, v) for s in seeds for v in variants):
         run = args.out / "runs" / f"{variant}-s{seed}"
         done = run / "eval.json"
         if done.exists():
-            print(f"{run.name}: finished, skipped")
-        elif args.report_only:
+            if args.reevaluate and json.loads(done.read_text()).get("evaluator") != EVALUATOR:
+                print(f"{run.name}: re-evaluating {FINAL_POLICY}", flush=True)
+                evaluate_run(run, run / FINAL_POLICY, args.episodes, args.seconds, references,
+                             motion_override=args.motion)
+                (run / "eval_best.json").unlink(missing_ok=True)  # an older evaluator's
+                if args.commit:
+                    git_commit([run], f"compare {args.out.name}: {run.name} re-evaluated "
+                               f"(evaluator {EVALUATOR})")
+            else:
+                print(f"{run.name}: finished, skipped")
+        elif args.reevaluate and trained(run):
+            print(f"{run.name}: trained, evaluating", flush=True)
+            evaluate_run(run, run / "last.pt", args.episodes, args.seconds, references,
+                         motion_override=args.motion)
+            export_policy(run / "last.pt", run / FINAL_POLICY)
+            if args.commit:
+                git_commit([run], f"compare {args.out.name}: {run.name} evaluated")
+        elif args.report_only or args.reevaluate:
             remaining.append(run.name)
             continue
         else:
@@ -195,26 +232,18 @@ def main(argv: list[str]) -> int:
             else:
                 run_training(run_config(variant, args.task, seed, args), run,
                              progress=sys.stdout.isatty())
-            if (run / "best.pt").exists():
-                evaluate_checkpoint(run / "best.pt", args.episodes, args.seconds,
-                                    references, run / "eval_best.json",
-                                    motion_override=args.motion)
-            evaluate_checkpoint(run / "last.pt", args.episodes, args.seconds, references,
-                                done, motion_override=args.motion)
+            evaluate_run(run, run / "last.pt", args.episodes, args.seconds, references,
+                         motion_override=args.motion)
             # the evaluated policy, small enough to commit (policy.pt is best.pt's)
             export_policy(run / "last.pt", run / FINAL_POLICY)
             if args.commit:
                 git_commit([run], f"compare {args.out.name}: {run.name} finished")
-        entry = {"variant": variant, "seed": seed, "run": str(run),
-                 **json.loads(done.read_text())}
-        best = run / "eval_best.json"
-        if best.exists():
-            entry["best"] = {k: v for k, v in json.loads(best.read_text()).items()
-                             if k != "provenance"}
-        results.append(entry)
+        results.append({"variant": variant, "seed": seed, "run": str(run), **read_run(run)})
+    borrowed = [{"variant": "noise", "run": str(r), **read_run(r)} for folder in args.noise_from
+                for r in sorted((folder / "runs").glob("*")) if (r / "eval.json").exists()]
     if results:
         write_report(args, results, tuple(remaining),
-                     playback(args, results, references))
+                     playback(args, results, references), borrowed)
         print(f"report: {args.out / 'report.md'}")
         if args.commit and not args.report_only:
             git_commit([args.out / n for n in ("report.md", "results.json", PLAYBACK)
@@ -231,13 +260,16 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
     starts, under amp's env config: what a perfect imitator would score against each reference.
     Read from PLAYBACK when it was computed for these inputs, else computed and written there;
     None without an amp run, or (with a note) when a reference cannot be read."""
-    from motionprior.train.evaluation import checkpoint_playback
+    from motionprior.train.evaluation import checkpoint_playback, write_json
 
     amp = next((Path(r["run"]) for r in results if r["variant"] == "amp"), None)
     if amp is None:
         return None
+    from motionprior.eval.policy_eval import EVALUATOR
+
     inputs = {"motion": args.motion, "references": list(references),
-              "episodes": args.episodes, "seconds": args.seconds, "env_of": amp.name}
+              "episodes": args.episodes, "seconds": args.seconds, "env_of": amp.name,
+              "evaluator": EVALUATOR}
     path = args.out / PLAYBACK
     if path.exists():
         kept = json.loads(path.read_text())
@@ -249,7 +281,5 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
     except (MotionFileError, OSError) as e:
         print(f"note: no played-back row in the report ({e})")
         return None
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"inputs": inputs, "scores": values}, indent=2))
-    tmp.replace(path)
+    write_json(path, {"inputs": inputs, "scores": values})
     return values

@@ -12,7 +12,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Annotated, Literal
 
-import numpy as np
 import tyro
 
 from motionprior.motion.errors import MotionFileError
@@ -71,19 +70,22 @@ class ConvertArgs:
 
 @dataclass(frozen=True)
 class PoseErrorArgs:
-    """AMP pose error (metres, root-relative) between two clips' body positions.
+    """AMP pose error (metres, Eq. 10: root-relative body positions) of PRED against REF.
 
-    Time-aligned: REF is resampled (motion.interpolate) at PRED's frame times and the common
-    prefix (up to the shorter duration) is compared. DTW: the whole of PRED against the whole
-    of the resampled REF, aligned by dynamic time warping.
+    Phase-robust DTW (the evaluator's): REF is resampled to 4x PRED's frame rate; a looping
+    (or closing) REF is tiled, any other is matched by segments of PRED half as long as REF;
+    each frame of PRED is matched to one sample of REF, advancing 0.5-2x REF's speed. Headings
+    are aligned by default (each frame in its heading frame); --world keeps the paper's world
+    axes. Also printed: the time-aligned error over the common prefix at PRED's frame times.
     """
 
     pred: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="PRED")]
     """Predicted clip: file or built-in name; captures (BVH, AMASS) are retargeted."""
     ref: Annotated[tyro.conf.Positional[str], tyro.conf.arg(metavar="REF")]
     """Reference clip: file or built-in name; captures (BVH, AMASS) are retargeted."""
-    dtw: bool = False
-    """Also report the pose error under dynamic time warping."""
+    world: bool = False
+    """Compare in world axes (the AMP paper's formula as written) instead of aligning each
+    frame's heading: two captures facing different ways then differ by their facing."""
     json: bool = False
     """Print the result as JSON."""
     body_model: Path | None = None
@@ -275,37 +277,32 @@ def main(argv: list[str] | None = None) -> int:
 # --------------------------------------------------------------------------- pose-error
 
 
-def resample_to(motion: Motion, fps: float, duration: float) -> Motion:
-    """The motion sampled at `fps` over [0, duration] (no looping past its end)."""
-    from motionprior.motion.motion import interpolate
-
-    n = int(np.floor(duration * fps + 1e-9)) + 1
-    # as a non-looping clip: a looping one would wrap its end time onto frame 0's pose
-    s = interpolate(motion.with_frames(loop=False), np.arange(n) / fps)
-    return Motion(name=motion.name, source=motion.source, fps=fps, loop=False,
-                  root_pos=s["root_pos"], root_quat=s["root_quat"], joint_pos=s["joint_pos"])
-
-
-def pose_errors(pred: Motion, ref: Motion, dtw: bool) -> dict[str, object]:
-    """Time-aligned (common prefix at PRED's fps) and optionally DTW pose errors, metres."""
-    from motionprior.motion.pose_error import dtw_align, pose_error_per_frame
-    from motionprior.sim.kinematics import with_kinematics
+def pose_errors(pred: Motion, ref: Motion, world: bool = False) -> dict[str, object]:
+    """`reference_error` of PRED against REF, and the time-aligned error over the common
+    prefix at PRED's frame times; both in the heading frame unless `world`."""
+    from motionprior.motion.motion import resample
+    from motionprior.motion.pose_error import (
+        local,
+        pose_error_per_frame,
+        prepare_reference,
+        reference_error,
+    )
 
     same_rate = abs(ref.fps - pred.fps) <= 1e-6 * pred.fps
-    ref_full = ref if same_rate else resample_to(ref, pred.fps, ref.duration)
-    pred_k, ref_k = with_kinematics(pred), with_kinematics(ref_full)
-    n = min(pred_k.num_frames, ref_k.num_frames)
-    per_frame = pose_error_per_frame(pred_k.body_pos[:n], ref_k.body_pos[:n])
-    out: dict[str, object] = {
+    pred_k, ref_k = _fk(pred), _fk(ref)
+    ref_at = ref_k if same_rate else _fk(resample(ref, pred.fps))
+    n = min(pred_k.num_frames, ref_at.num_frames)
+    frame = (lambda x: x) if world else local
+    per_frame = pose_error_per_frame(frame(pred_k.body_pos[:n]), frame(ref_at.body_pos[:n]))
+    reference = prepare_reference(ref_k.body_pos, ref.fps, ref.loop, pred.fps, ref.name)
+    return {
         "pred": pred.name, "ref": ref.name, "fps": pred.fps,
-        "ref_resampled": not same_rate, "aligned_frames": n,
+        "frame": "world axes" if world else "heading frame",
+        "dtw_m": reference_error(pred_k.body_pos, reference, heading=not world),
+        "ref_matched": reference.scheme,
         "time_aligned_m": float(per_frame.mean()), "time_aligned_max_m": float(per_frame.max()),
+        "ref_resampled": not same_rate, "aligned_frames": n,
     }
-    if dtw:
-        err, path_i, _ = dtw_align(pred_k.body_pos, ref_k.body_pos)
-        out["dtw_m"] = err
-        out["dtw_path_len"] = int(len(path_i))
-    return out
 
 
 def pose_error_main(argv: list[str] | None = None) -> int:
@@ -318,13 +315,15 @@ def pose_error_main(argv: list[str] | None = None) -> int:
     from motionprior.retarget.load import load_clip
 
     pred, ref = (load_clip(c, body_model=args.body_model)[0] for c in (args.pred, args.ref))
-    r = pose_errors(pred, ref, args.dtw)
+    r = pose_errors(pred, ref, args.world)
     if args.json:
         print(json.dumps(r, indent=2))
         return 0
     note = f", REF resampled to {r['fps']:.4g} fps" if r["ref_resampled"] else ""
-    print(f"time-aligned pose error: {r['time_aligned_m']:.6f} m (max frame "
+    print(f"pose error ({r['frame']}), phase-robust DTW: {r['dtw_m']:.6f} m (REF "
+          f"{r['ref_matched']})")
+    print(f"time-aligned pose error ({r['frame']}): {r['time_aligned_m']:.6f} m (max frame "
           f"{r['time_aligned_max_m']:.6f} m, {r['aligned_frames']} common frames{note})")
-    if args.dtw:
-        print(f"DTW pose error: {r['dtw_m']:.6f} m (path of {r['dtw_path_len']} steps)")
+    if not args.world:
+        print("headings aligned: each frame turned so its hips face +y (--world: world axes)")
     return 0

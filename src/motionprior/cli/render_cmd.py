@@ -112,6 +112,8 @@ def render(args: RenderArgs) -> dict:
            "prepare_s": round(t_roll, 2), "render_s": round(time.time() - t0 - t_roll, 2)}
     if pb.pose_error is not None:
         out["mean_pose_error_m"] = round(float(pb.pose_error.mean()), 4)
+        out["pose_error_measure"] = ("reference_match against the clip, heading frame, per "
+                                     "episode (as motionprior eval)")
         out["falls"] = int(pb.resets[-1].sum())
     return out
 

@@ -152,9 +152,9 @@ def eval_main(argv: list[str]) -> int:
         print(eval_markdown(result), end="")
         return 0
     print(f"{'metric':<34} value")
-    for k, v in result.items():
-        if k == "provenance":
-            continue
+    rows = {k: v for k, v in result.items() if k not in ("provenance", "walking")}
+    rows.update({f"walking/{k}": v for k, v in result.get("walking", {}).items()})
+    for k, v in rows.items():
         print(f"{k:<34} {v:.4f}" if isinstance(v, float) else f"{k:<34} {v}")
     print(f"wrote {path}")
     return 0

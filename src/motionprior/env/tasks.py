@@ -46,6 +46,13 @@ class TaskConfig:
     """Heading task: largest change of target direction at a resample (radians)."""
 
 
+def walking_command(cfg: TaskConfig, speed: float) -> TaskConfig:
+    """The heading task as a constant command: walk on along the initial facing at `speed`
+    (never resampled), so that an evaluation measures walking, not turning."""
+    return TaskConfig(name=cfg.name, speed_min=speed, speed_max=speed, resample_prob=0.0,
+                      max_turn=0.0)
+
+
 class NoTask:
     obs_dim = 0
     has_reward = False

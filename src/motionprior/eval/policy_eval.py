@@ -1,4 +1,6 @@
-"""Deterministic policy evaluation: pose error (time-aligned and DTW), episode length, falls."""
+"""Deterministic policy evaluation: pose error (time-aligned, and the phase-robust DTW of
+`motion.pose_error.reference_match`), episode length, falls; for task policies also under a
+constant walking command."""
 
 from __future__ import annotations
 
@@ -7,12 +9,22 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from motionprior.characters.humanoid28 import BODY_NAMES
 from motionprior.env.imitation import EnvConfig, ImitationEnv
+from motionprior.env.tasks import walking_command
 from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
-from motionprior.motion.pose_error import dtw_pose_error, heading_frame, pose_error
-from motionprior.sim.kinematics import pose_bodies
+from motionprior.motion.pose_error import (
+    Reference,
+    local,
+    pose_error,
+    prepare_reference,
+    reference_error,
+)
+from motionprior.sim.kinematics import pose_bodies, with_kinematics
+
+EVALUATOR = 2
+"""Version of the evaluator, recorded in every evaluation: 1 was e5b0c69's endpoint-pinned
+DTW at the references' native rates; 2 is `reference_match` and the walking evaluation."""
 
 
 def rollout_bodies(env: ImitationEnv, act, seconds: float
@@ -57,48 +69,37 @@ def _reference_bodies(ref: Motion, t0: float, steps: int, dt: float) -> np.ndarr
     return pose_bodies(interpolate(ref, t0 + dt * np.arange(1, steps + 1)))
 
 
-def local(bodies: np.ndarray) -> np.ndarray:
-    """Body positions (T, 15, 3) in their pelvis's heading frame (hip axis along +y)."""
-    return heading_frame(bodies, 0, BODY_NAMES.index("left_thigh"),
-                         BODY_NAMES.index("right_thigh"))
-
-
-def segment_dtw(sim: np.ndarray, ref: np.ndarray) -> float:
-    """DTW against a reference shorter than the rollout: mean over consecutive rollout segments
-    of the reference's length (a single clip cannot be warped onto several cycles)."""
-    if len(sim) <= len(ref):
-        return dtw_pose_error(sim, ref)
-    segs = [sim[i:i + len(ref)] for i in range(0, len(sim) - len(ref) + 1, len(ref))]
-    return float(np.mean([dtw_pose_error(s, ref) for s in segs]))
+def prepared(motion: Motion, dt: float) -> Reference:
+    """A clip as a `Reference` for rollouts at policy step `dt`."""
+    m = motion if motion.body_pos is not None else with_kinematics(motion)
+    return prepare_reference(m.body_pos, m.fps, m.loop, 1.0 / dt, m.name)
 
 
 def score(library: MotionLibrary, bodies: list[np.ndarray], starts: np.ndarray, dt: float,
           references: dict[str, Motion] | None = None) -> dict[str, float]:
-    """Pose errors of per-world body positions against each world's own reference (clip,
-    start time) and against every extra reference clip, in two frames: the AMP formula's
-    (root-relative, world axes) and the heading frame (keys with "local"), in which a policy
-    that turned on a heading command is scored by its pose, not by the direction it faces."""
+    """Pose errors of per-world body positions: time-aligned against each world's own
+    reference (clip, start time), and by `reference_error` against each world's clip and
+    every extra reference. In two frames: the AMP formula's (root-relative, world axes: the
+    AMP paper's Table 3 against the training clip) and the heading frame (keys with "local"),
+    in which a policy that turned on a heading command is scored by its pose, not by the
+    direction it faces; extra references in the heading frame only."""
+    own = [prepared(m, dt) for m in library.motions]
+    extra = {name: prepared(m, dt) for name, m in (references or {}).items()}
+    worlds = [(b, int(clip), t0) for b, (clip, t0) in zip(bodies, starts, strict=True)
+              if len(b) >= 2]
+    same_time = [_reference_bodies(library.motions[c], t0, len(b), dt) for b, c, t0 in worlds]
     out: dict[str, float] = {}
-    pairs = []
-    for b, (clip, t0) in zip(bodies, starts, strict=True):
-        if len(b) >= 2:
-            pairs.append((b, _reference_bodies(library.motions[int(clip)], t0, len(b), dt)))
-    for tag, f in (("", lambda x: x), ("local_", local)):
-        runs = [f(b) for b, _ in pairs]
-        scored = [(b, f(r)) for b, (_, r) in zip(runs, pairs, strict=True)]
-        out[f"{tag}pose_error_m"] = (float(np.mean([pose_error(b, r) for b, r in scored]))
-                                     if scored else float("nan"))
-        out[f"dtw_{tag}pose_error_m"] = (float(np.mean([dtw_pose_error(b, r)
-                                                        for b, r in scored]))
-                                         if scored else float("nan"))
-        for name, ref in (references or {}).items():
-            if ref.loop:
-                vals = [dtw_pose_error(b, f(_reference_bodies(ref, 0.0, len(b), dt)))
-                        for b in runs]
-            else:
-                vals = [segment_dtw(b, f(ref.body_pos)) for b in runs]
-            out[f"dtw_{tag}pose_error_m/{name}"] = (float(np.mean(vals)) if vals
-                                                     else float("nan"))
+    for tag, heading in (("", False), ("local_", True)):
+        frame = local if heading else (lambda x: x)
+        values = {
+            f"{tag}pose_error_m": [pose_error(frame(b), frame(r))
+                                   for (b, _, _), r in zip(worlds, same_time, strict=True)],
+            f"dtw_{tag}pose_error_m": [reference_error(b, own[c], heading) for b, c, _ in worlds],
+            # other references in the heading frame only: world axes would score the facing
+            **{f"dtw_{tag}pose_error_m/{name}": [reference_error(b, ref, heading)
+                                                 for b, _, _ in worlds]
+               for name, ref in extra.items() if heading}}
+        out.update({k: float(np.mean(v)) if v else float("nan") for k, v in values.items()})
     return out
 
 
@@ -111,10 +112,33 @@ def _eval_env(library: MotionLibrary, env_cfg: EnvConfig, episodes: int, seconds
 
 def evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int = 32,
              seconds: float = 20.0, references: dict[str, Motion] | None = None,
-             seed: int = 1234) -> dict:
+             seed: int = 1234, walking_speed: float | None = None,
+             turning: bool = True) -> dict:
     """Evaluate `act(obs) -> actions` on `episodes` worlds, each started from the reference
     state at a random time of a clip (seeded: the same starts every evaluation). Distinct
-    starts matter: a deterministic policy from one start would give identical episodes."""
+    starts matter: a deterministic policy from one start would give identical episodes.
+    `walking_speed`: a task policy is evaluated a second time from the same starts under the
+    constant `walking_command` at this speed, as `result["walking"]`; `turning` False skips
+    its evaluation under the task's own (turning) commands."""
+    task = walking_speed is not None and env_cfg.task.name != "none"
+    out = _evaluate(library, env_cfg, act, episodes, seconds, references, seed) \
+        if turning or not task else {}
+    if task:
+        walking = replace(env_cfg, task=walking_command(env_cfg.task, walking_speed))
+        out["walking"] = {"speed_mps": walking_speed,
+                          **_evaluate(library, walking, act, episodes, seconds, references,
+                                      seed)}
+    return {"evaluator": EVALUATOR, **out}
+
+
+def walking_view(result: dict) -> dict:
+    """An evaluation's numbers under the walking command: its "walking" part for a task
+    policy, the evaluation itself for a pure-style one (it walks as it likes)."""
+    return result.get("walking", result)
+
+
+def _evaluate(library: MotionLibrary, env_cfg: EnvConfig, act, episodes: int, seconds: float,
+              references: dict[str, Motion] | None, seed: int) -> dict:
     env = _eval_env(library, env_cfg, episodes, seconds, seed)
     bodies, fell, starts, task_reward, task_errors = rollout_bodies(env, act, seconds)
     out: dict = {"episodes": episodes, "seconds_cap": seconds,

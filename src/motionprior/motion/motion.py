@@ -102,8 +102,13 @@ class Motion:
         changes.setdefault("body_quat", None)
         return replace(self, **changes)
 
-    def summary(self) -> dict[str, object]:
+    @property
+    def mean_root_speed(self) -> float:
+        """Ground path length of the root over the clip's duration (m/s)."""
         disp = np.linalg.norm(np.diff(self.root_pos[:, :2], axis=0), axis=1).sum()
+        return float(disp / max(self.duration, 1e-9))
+
+    def summary(self) -> dict[str, object]:
         return {
             "name": self.name,
             "source": self.source,
@@ -111,7 +116,7 @@ class Motion:
             "fps": round(self.fps, 4),
             "duration_s": round(self.duration, 4),
             "loop": self.loop,
-            "mean_root_speed_mps": round(float(disp / max(self.duration, 1e-9)), 4),
+            "mean_root_speed_mps": round(self.mean_root_speed, 4),
             "root_height_m": [round(float(self.root_pos[:, 2].min()), 4),
                               round(float(self.root_pos[:, 2].max()), 4)],
             "fixes": list(self.fixes),
@@ -165,3 +170,14 @@ def interpolate(motion: Motion, times: np.ndarray) -> dict[str, np.ndarray]:
     """State of the clip at arbitrary times: root pos/quat (slerp), joints, velocities."""
     f0, f1, a, cycles = frame_index(motion, times)
     return blend_frames(frame_arrays(motion), f0, f1, a, cycles[:, None] * motion.cycle_offset)
+
+
+def resample(motion: Motion, fps: float, duration: float | None = None) -> Motion:
+    """The motion sampled at `fps` over [0, duration] (default: its own; no looping past its
+    end, so the result is a non-looping clip)."""
+    duration = motion.duration if duration is None else duration
+    n = int(np.floor(duration * fps + 1e-9)) + 1
+    # as a non-looping clip: a looping one would wrap its end time onto frame 0's pose
+    s = interpolate(motion.with_frames(loop=False), np.arange(n) / fps)
+    return Motion(name=motion.name, source=motion.source, fps=fps, loop=False,
+                  root_pos=s["root_pos"], root_quat=s["root_quat"], joint_pos=s["joint_pos"])

@@ -1,4 +1,4 @@
-"""AMP pose error, time-aligned and under dynamic time warping (DTW).
+"""AMP pose error: time-aligned, and matched against a reference by phase-robust DTW.
 
 The AMP paper (Peng et al. 2021) scores imitation with
 
@@ -12,23 +12,58 @@ Inputs are world body positions ``(T, J, 3)``; making them root-relative removes
 translation only (not heading), exactly as in the formula. `heading_frame` also removes each
 frame's heading (for policies that turn on command, whose poses the formula would otherwise
 score by the direction they face).
+
+`reference_match` is the one score of a rollout (or any clip) against a reference clip, used by
+evaluation, `compare`, `pose-error`, training's periodic evaluations and the viewers' overlays:
+
+- the reference's body positions are resampled (linearly) to OVERSAMPLE times the rollout's
+  rate, so clips at 30, 60 or 120 fps are one reference;
+- a looping reference, or one whose last pose is within LOOP_CLOSURE_M of its first, is one
+  periodic cycle, tiled: the reference index wraps, so any phase of any cycle can match;
+- each rollout frame is matched to one reference sample by dynamic programming with a free
+  start and end, advancing the reference STEP_MIN to STEP_MAX samples per rollout frame
+  (half to twice the reference's speed; it never stands still, so a frozen character cannot
+  match a walk by holding one pose);
+- against a reference that does not loop, the rollout is cut by duration into segments half
+  as long as the reference, each matched to its best stretch of it (open begin and end);
+- the score is the mean Eq. 10 error over the rollout's frames (each counted once), in world
+  axes or the heading frame.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+import torch
+
+from motionprior.characters.humanoid28 import BODY_NAMES
 
 __all__ = [
-    "dtw_align",
+    "LOOP_CLOSURE_M",
+    "Reference",
     "heading_frame",
-    "dtw_pose_error",
+    "match_segments",
     "pose_cost_matrix",
     "pose_error",
     "pose_error_per_frame",
+    "prepare_reference",
+    "reference_error",
+    "reference_match",
+    "warped_match",
 ]
 
-# Bound the (rows, M, J, 3) temporary of the cost matrix to ~32 MB of float64.
-_COST_CHUNK_ELEMENTS = 1 << 22
+LOOP_CLOSURE_M = 0.04
+"""A non-looping reference whose last pose is within this (Eq. 10, heading frame, metres) of
+its first is scored as periodic: the ProtoMotions walk closes within 0.012 m, the DeepMimic
+walk (declared looping) within 0.029 m; a clip that ends mid-cycle is far above it."""
+OVERSAMPLE = 4
+"""Reference samples per rollout frame: the phase is resolved to a quarter frame."""
+STEP_MIN, STEP_MAX = 2, 8
+"""Reference samples advanced per rollout frame: 0.5 to 2 times the reference's speed."""
+HIPS = (BODY_NAMES.index("left_thigh"), BODY_NAMES.index("right_thigh"))
+"""humanoid28's (left, right) hip bodies: the axis that `heading_frame` turns to +y."""
+
 
 
 def _root_relative(x: np.ndarray, root: int, name: str) -> np.ndarray:
@@ -73,7 +108,7 @@ def pose_error_per_frame(pred: np.ndarray, ref: np.ndarray, root: int = 0) -> np
     if p.shape[0] != r.shape[0]:
         raise ValueError(
             f"frame count mismatch: pred has {p.shape[0]}, ref has {r.shape[0]} "
-            "(use dtw_pose_error for sequences of different length)"
+            "(use reference_match for sequences of different length)"
         )
     return np.linalg.norm(p - r, axis=-1).mean(axis=-1)
 
@@ -90,81 +125,141 @@ def pose_cost_matrix(pred: np.ndarray, ref: np.ndarray, root: int = 0) -> np.nda
 
 
 def _cost_matrix(p: np.ndarray, r: np.ndarray) -> np.ndarray:
-    n, m, j = p.shape[0], r.shape[0], p.shape[1]
-    cost = np.empty((n, m))
-    rows = max(1, _COST_CHUNK_ELEMENTS // (m * j * 3))
-    for s in range(0, n, rows):
-        diff = p[s : s + rows, None] - r[None]  # (rows, M, J, 3)
-        cost[s : s + rows] = np.sqrt(np.einsum("abjk,abjk->abj", diff, diff)).mean(axis=-1)
-    return cost
+    # one batched distance matrix per body: a rollout against a long reference is
+    # 600 x 2000 pairs of 15 bodies, which torch's cdist computes by matrix products on all
+    # cores (numpy's (N, M, J, 3) temporary was 10x slower)
+    pt = torch.from_numpy(np.ascontiguousarray(p.transpose(1, 0, 2)))
+    rt = torch.from_numpy(np.ascontiguousarray(r.transpose(1, 0, 2)))
+    return torch.cdist(pt, rt).mean(0).numpy()
 
 
-def _band_mask(n: int, m: int, window: int) -> np.ndarray:
-    # Sakoe-Chiba band widened by the length difference (as in tslearn), so the end cell
-    # (n-1, m-1) is always reachable: allowed iff lo <= i - j <= hi.
-    i = np.arange(n)[:, None]
-    j = np.arange(m)[None, :]
-    lo = min(0, n - m) - window
-    hi = max(0, n - m) + window
-    return (i - j >= lo) & (i - j <= hi)
+def local(x: np.ndarray, hips: tuple[int, int] = HIPS) -> np.ndarray:
+    """Body positions (T, J, 3) in each frame's heading frame (see heading_frame), with the
+    (left, right) hip bodies `hips` (humanoid28's by default)."""
+    return heading_frame(x, 0, *hips)
 
 
-def _accumulate(cost: np.ndarray) -> np.ndarray:
-    """Accumulated DTW cost ``D`` with one padding row/column of +inf.
-
-    Sweeps anti-diagonals (i + j = d): every cell on one depends only on the two previous
-    diagonals, so each sweep is a single vectorised step and the result is bit-identical to
-    the textbook double loop, with N + M - 1 Python iterations instead of N * M.
-    """
+def warped_match(cost: np.ndarray, periodic: bool) -> tuple[float, np.ndarray]:
+    """Cheapest path through ``cost`` (N rollout frames, M reference samples) that takes one
+    reference sample per rollout frame, starting and ending anywhere, and advances STEP_MIN to
+    STEP_MAX samples per frame (wrapping past the end when ``periodic``). Returns the path's
+    total cost and its sample index per frame; (inf, -1s) when no path fits."""
     n, m = cost.shape
-    acc = np.full((n + 1, m + 1), np.inf)
-    acc[0, 0] = 0.0
-    flat = acc.reshape(-1)
-    width = m + 1
-    for d in range(n + m - 1):
-        i = np.arange(max(0, d - m + 1), min(n, d + 1))  # 0-based cost rows on this diagonal
-        cell = (i + 1) * width + (d - i + 1)  # flat index of acc[i + 1, j + 1]
-        best = np.minimum(np.minimum(flat[cell - width - 1], flat[cell - width]), flat[cell - 1])
-        flat[cell] = cost[i, d - i] + best
-    return acc
+    steps = np.arange(STEP_MIN, STEP_MAX + 1)
+    if periodic:  # predecessor sample of each (step, sample), wrapping
+        pred = (np.arange(m)[None, :] - steps[:, None]) % m
+    else:  # into acc padded with STEP_MAX infs in front: before sample 0 there is none
+        pred = np.arange(m)[None, :] - steps[:, None] + STEP_MAX
+    acc = cost[0].copy()
+    back = np.zeros((n, m), dtype=np.int64)
+    pad = np.full(STEP_MAX + m, np.inf)
+    for i in range(1, n):
+        if periodic:
+            prev = acc[pred]
+        else:
+            pad[STEP_MAX:] = acc
+            prev = pad[pred]
+        k = np.argmin(prev, axis=0)  # the first minimum: ties keep the smaller step
+        acc = cost[i] + prev[k, np.arange(m)]
+        back[i] = steps[k]
+    end = int(np.argmin(acc))
+    if not np.isfinite(acc[end]):
+        return float("inf"), np.full(n, -1, dtype=np.int64)
+    path = np.empty(n, dtype=np.int64)
+    path[-1] = end
+    for i in range(n - 1, 0, -1):
+        path[i - 1] = (path[i] - back[i, path[i]]) % m
+    return float(acc[end]), path
 
 
-def _backtrack(acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    i, j = acc.shape[0] - 1, acc.shape[1] - 1
-    path = [(i - 1, j - 1)]
-    while (i, j) != (1, 1):
-        # Ties prefer the diagonal step: the shorter of equally cheap paths.
-        steps = ((i - 1, j - 1), (i - 1, j), (i, j - 1))
-        i, j = min(steps, key=lambda s: acc[s])
-        path.append((i - 1, j - 1))
-    path_i, path_j = np.array(path[::-1], dtype=np.int64).T
-    return path_i, path_j
+@dataclass(frozen=True)
+class Reference:
+    """A reference clip prepared for `reference_match` at one rollout rate: root-relative body
+    positions (world axes and heading frame) resampled to OVERSAMPLE samples a rollout frame;
+    periodic references hold one cycle without its closing sample."""
+
+    name: str
+    rate: float
+    """Rollout frames per second this reference was prepared for."""
+    periodic: bool
+    closure_m: float
+    """Eq. 10 error (heading frame) between the clip's last and first poses."""
+    duration: float
+    world: np.ndarray
+    heading: np.ndarray
+    hips: tuple[int, int] = HIPS
+
+    @property
+    def scheme(self) -> str:
+        """How rollouts are matched to it, in words (for reports and the CLI)."""
+        if self.periodic:
+            return f"tiled: a {self.duration:.3g} s cycle closing within {self.closure_m:.4f} m"
+        return (f"not closing ({self.closure_m:.4f} m): matched by segments of "
+                f"{self.duration / 2:.3g} s")
 
 
-def dtw_align(
-    pred: np.ndarray, ref: np.ndarray, root: int = 0, window: int | None = None
-) -> tuple[float, np.ndarray, np.ndarray]:
-    """Align ``pred`` (N, J, 3) to ``ref`` (M, J, 3) by DTW on root-relative poses.
+def prepare_reference(body_pos: np.ndarray, fps: float, loop: bool, rate: float,
+                      name: str = "reference", hips: tuple[int, int] = HIPS) -> Reference:
+    """`Reference` of world body positions (T, J, 3) at `fps` for rollouts at `rate` frames/s;
+    `loop`: the clip is one closed cycle (its last frame is its first pose again); `hips`:
+    the (left, right) hip bodies of the heading frame."""
+    pos = np.asarray(body_pos, dtype=np.float64)
+    _root_relative(pos, 0, f"{name} body positions")
+    if len(pos) < 2:
+        raise ValueError(f"{name}: a reference needs at least 2 frames, got {len(pos)}")
+    if not (fps > 0 and rate > 0):
+        raise ValueError(f"{name}: fps and rate must be positive, got {fps} and {rate}")
+    duration = (len(pos) - 1) / fps
+    ends = local(pos[[0, -1]], hips)
+    closure = float(np.linalg.norm(ends[1] - ends[0], axis=-1).mean())
+    periodic = loop or closure <= LOOP_CLOSURE_M
+    if periodic:  # samples over [0, duration), the period spread evenly
+        count = max(2, int(round(duration * rate * OVERSAMPLE)))
+        times = np.arange(count) * (duration / count)
+    else:
+        times = np.arange(int(np.floor(duration * rate * OVERSAMPLE + 1e-9)) + 1) \
+            / (rate * OVERSAMPLE)
+    x = np.clip(times * fps, 0, len(pos) - 1)
+    f0 = np.minimum(np.floor(x).astype(np.int64), len(pos) - 2)
+    a = (x - f0)[:, None, None]
+    samples = (1 - a) * pos[f0] + a * pos[f0 + 1]
+    return Reference(name, float(rate), bool(periodic), closure, float(duration),
+                     _root_relative(samples, 0, name), local(samples, hips), hips)
 
-    Local cost is the AMP pose error between frames; steps are (1, 0), (0, 1) and (1, 1), and
-    the path runs from (0, 0) to (N-1, M-1). ``window`` (frames, >= 0) restricts the path to a
-    Sakoe-Chiba band ``min(0, N-M) - window <= i - j <= max(0, N-M) + window``; None means
-    unconstrained. Returns ``(mean cost along the optimal path, path_i, path_j)``, where the mean
-    is total cost / path length, so it is directly comparable to :func:`pose_error`.
-    """
-    p, r = _validated_pair(pred, ref, root)
-    cost = _cost_matrix(p, r)
-    if window is not None:
-        if window < 0:
-            raise ValueError(f"window must be >= 0, got {window}")
-        cost = np.where(_band_mask(*cost.shape, window), cost, np.inf)
-    path_i, path_j = _backtrack(_accumulate(cost))
-    # Sum along the path rather than reading D[-1, -1]: same value, and clearly the path's own.
-    return float(cost[path_i, path_j].mean()), path_i, path_j
+
+def match_segments(frames: int, ref: Reference) -> list[slice]:
+    """The rollout's pieces matched separately: all of it against a periodic reference, else
+    consecutive segments of half the reference's duration (the last one may be shorter)."""
+    if ref.periodic:
+        return [slice(0, frames)]
+    length = max(1, int(np.floor(ref.duration / 2 * ref.rate + 1e-9)))
+    return [slice(s, min(s + length, frames)) for s in range(0, frames, length)]
 
 
-def dtw_pose_error(
-    pred: np.ndarray, ref: np.ndarray, root: int = 0, window: int | None = None
-) -> float:
-    """Mean pose error along the optimal DTW alignment; see :func:`dtw_align`."""
-    return dtw_align(pred, ref, root, window)[0]
+def reference_match(bodies: np.ndarray, ref: Reference, heading: bool = True
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame Eq. 10 errors (N,) of world body positions (N, J, 3) at `ref.rate` under the
+    best match to `ref` (module docstring), and the matched reference sample of each frame
+    (an index into `ref.world` / `ref.heading`). `heading`: in the heading frame, else world
+    axes."""
+    poses = local(bodies, ref.hips) if heading else _root_relative(bodies, 0, "bodies")
+    target = ref.heading if heading else ref.world
+    if poses.shape[1] != target.shape[1]:
+        raise ValueError(f"body count mismatch: bodies have {poses.shape[1]}, reference "
+                         f"{ref.name} has {target.shape[1]}")
+    errors = np.empty(len(poses))
+    index = np.empty(len(poses), dtype=np.int64)
+    for seg in match_segments(len(poses), ref):
+        cost = _cost_matrix(poses[seg], target)
+        total, path = warped_match(cost, ref.periodic)
+        if not np.isfinite(total):
+            raise ValueError(f"reference {ref.name} is too short to match a rollout segment")
+        errors[seg] = cost[np.arange(len(path)), path]
+        index[seg] = path
+    return errors, index
+
+
+def reference_error(bodies: np.ndarray, ref: Reference, heading: bool = True) -> float:
+    """Mean of `reference_match`'s per-frame errors: the pose error of a rollout against a
+    reference, in metres."""
+    return float(reference_match(bodies, ref, heading)[0].mean())

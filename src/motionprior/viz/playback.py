@@ -2,7 +2,8 @@
 
 A clip plays kinematically. A policy is rolled out in `ImitationEnv` worlds started from the
 reference (rsi), with the reference at the same time (`env.reference_time()`: the world's
-reference start plus elapsed steps) as the ghost and the AMP pose error of every frame.
+reference start plus elapsed steps) as the ghost, and each frame's pose error as the evaluator
+matches it (`motion.pose_error.reference_match`, heading frame, per episode).
 A world that falls is reset by the env and carries on; `resets` counts those episodes.
 """
 
@@ -27,7 +28,9 @@ class Playback:
     fps: float
     qpos: np.ndarray  # (F, W, nq) for W worlds
     ghost_qpos: np.ndarray | None = None  # (F, W, nq) time-synchronised reference
-    pose_error: np.ndarray | None = None  # (F, W) AMP pose error of each frame, metres
+    pose_error: np.ndarray | None = None  # (F, W) matched pose error of each frame, metres
+    """`reference_match`'s per-frame error against the clip (heading frame), per episode: its
+    mean over an episode is what `motionprior eval` scores for it."""
     resets: np.ndarray | None = None  # (F, W) episodes that ended (falls) up to each frame
 
     @property
@@ -103,7 +106,8 @@ class PolicySource:
         import torch
 
         from motionprior.env.imitation import ImitationEnv, reference_state
-        from motionprior.motion.pose_error import pose_error_per_frame
+        from motionprior.eval.policy_eval import prepared
+        from motionprior.motion.pose_error import reference_match
         from motionprior.sim.kinematics import motion_qpos
         from motionprior.train.checkpoint import policy_from_checkpoint
 
@@ -122,7 +126,7 @@ class PolicySource:
         # video frame k shows the latest policy step at or before k / fps
         step_of = np.floor(np.arange(n) / fps / env.dt + 1e-9).astype(np.int64)
         steps = int(step_of[-1])
-        qpos, ghost, err, resets = [], [], [], []
+        qpos, ghost, bodies, resets = [], [], [], []
         ended = np.zeros(worlds, dtype=np.int64)
 
         def record() -> None:
@@ -130,8 +134,7 @@ class PolicySource:
             ref = reference_state(library, env.ref_clip, env.reference_time())
             qpos.append(sim.qpos.copy())
             ghost.append(motion_qpos(ref["root_pos"], ref["root_quat"], ref["joint_pos"]))
-            # worlds as frames: pose_error_per_frame gives one error per world
-            err.append(pose_error_per_frame(sim.xpos, ref["body_pos"]))
+            bodies.append(sim.xpos.copy())
             resets.append(ended.copy())
 
         with torch.no_grad():
@@ -141,9 +144,17 @@ class PolicySource:
                 obs, _, term, trunc, _ = env.step(act(obs))
                 ended += (term | trunc).cpu().numpy()
                 record()
+        # each episode of each world matched to the clip as `eval` matches a rollout
+        reference = prepared(lib.motions[clip], env.dt)
+        bodies_, resets_ = np.stack(bodies), np.stack(resets)
+        err = np.zeros(resets_.shape)
+        for w in range(worlds):
+            for episode in np.unique(resets_[:, w]):
+                steps = np.flatnonzero(resets_[:, w] == episode)
+                err[steps, w] = reference_match(bodies_[steps, w], reference)[0]
         name = f"{self.checkpoint.parent.name}/{self.checkpoint.name}: {self.clip_names[clip]}"
         return Playback(name, fps, np.stack(qpos)[step_of], np.stack(ghost)[step_of],
-                        np.stack(err)[step_of], np.stack(resets)[step_of])
+                        err[step_of], resets_[step_of])
 
 
 def place_ghost(qpos: np.ndarray, ghost: np.ndarray, anchor: str,

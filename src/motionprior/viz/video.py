@@ -115,7 +115,8 @@ def _lines(pb: Playback, frame: int, world: int) -> list[str]:
     lines = [f"t {frame / pb.fps:5.2f} s" + (f"   world {world}" if pb.num_worlds > 1 else "")]
     if pb.pose_error is not None:
         e = pb.pose_error[: frame + 1, world]
-        lines.append(f"pose error {e[-1]:.3f} m   mean {e.mean():.3f} m")
+        lines += [f"pose error {e[-1]:.3f} m   mean {e.mean():.3f} m",
+                  "(matched as eval: heading frame)"]
     if pb.resets is not None and pb.resets[frame, world]:
         lines.append(f"falls {int(pb.resets[frame, world])}")
     return lines

@@ -198,7 +198,7 @@ class Viewer:
             text = f"**{pb.name}**  \nframe {i} / {pb.num_frames - 1}, t {i / pb.fps:.2f} s"
             if pb.pose_error is not None:
                 text += f"  \npose error {pb.pose_error[i, 0]:.3f} m"
-                text += f" (mean {pb.pose_error[:, 0].mean():.3f} m)"
+                text += f" (mean {pb.pose_error[:, 0].mean():.3f} m; heading frame, as eval)"
                 if pb.resets[i, 0]:
                     text += f"  \nfalls {int(pb.resets[i, 0])}"
             self.info.content = text

@@ -1,0 +1,109 @@
+"""The noise budget of a comparison's primary metric, and the differences it can resolve.
+
+Three sources of spread in a run's score, separated by what each run recorded:
+
+- evaluation seed: the final policy evaluated on two seeds (`eval_seed2.json`): the variance
+  of one evaluation is mean((a - b)^2) / 2 over runs;
+- checkpoint: the kept final checkpoints of a run (`eval_tail.json`), pooled within runs,
+  less the evaluation-seed part that each of their evaluations carries;
+- training seed: the pooled within-arm variance of the runs' final-policy scores, less the
+  two parts above (each run's final policy carries both).
+
+A run scored by the mean of its K final checkpoints has variance
+v_seed + (v_checkpoint + v_eval) / K (checkpoints treated as independent draws around the
+run's level: a lower bound where they are correlated). The smallest difference from amp that
+n seeds a side resolve with 80 % power is found with the noncentral t of a two-sided
+two-sample t-test at 0.05 / m (Bonferroni over the m arms compared with amp).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import optimize, stats
+
+
+def walking_key(key: str) -> str:
+    """The key of a walking number inside "seed2" / "tail" (which hold walking numbers only)."""
+    return key.removeprefix("walking/")
+
+
+def run_value(entry: dict, key: str) -> float | None:
+    """A run's score: the mean over its kept final checkpoints where it has them, else its
+    final policy's value; None when the run lacks the key."""
+    tail = [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
+    if key.startswith("walking/") and tail:
+        return float(np.mean(tail))
+    return float(entry[key]) if key in entry else None
+
+
+def _pooled(groups: list[list[float]]) -> tuple[float, int]:
+    """Pooled sample variance of groups (each about its own mean) and its degrees of freedom."""
+    groups = [g for g in groups if len(g) >= 2]
+    df = sum(len(g) - 1 for g in groups)
+    if not df:
+        return float("nan"), 0
+    return float(sum(np.var(g, ddof=1) * (len(g) - 1) for g in groups) / df), df
+
+
+def budget(entries: list[dict], key: str, borrowed: list[dict] = ()) -> dict:
+    """The three variances of `key` (a "walking/..." key) over the comparison's run entries;
+    `borrowed`: entries of other runs in the same setting (e.g. a noise run that kept final
+    checkpoints) whose evaluation-seed and checkpoint parts are pooled in."""
+    k = walking_key(key)
+    both = [*entries, *borrowed]
+    pairs = [(e[key], e["seed2"][k]) for e in both if key in e and k in e.get("seed2", {})]
+    v_eval = float(np.mean([(a - b) ** 2 / 2 for a, b in pairs])) if pairs else float("nan")
+    v_tail, df_tail = _pooled([[c[k] for c in e["tail"] if k in c] for e in both if "tail" in e])
+    v_ckpt = max(0.0, v_tail - v_eval) if math.isfinite(v_tail) and pairs else float("nan")
+    by_arm: dict[str, list[float]] = {}
+    for e in entries:
+        if key in e:
+            by_arm.setdefault(e["variant"], []).append(float(e[key]))
+    v_within, df_within = _pooled(list(by_arm.values()))
+    parts = [v for v in (v_ckpt, v_eval) if math.isfinite(v)]
+    v_seed = max(0.0, v_within - sum(parts)) if len(parts) == 2 else float("nan")
+    tails = [len(e["tail"]) for e in entries if "tail" in e]
+    return {"key": key, "v_eval": v_eval, "df_eval": len(pairs), "v_checkpoint": v_ckpt,
+            "v_checkpoint_observed": v_tail, "df_checkpoint": df_tail, "v_within": v_within,
+            "df_within": df_within, "v_seed": v_seed,
+            "seed_clamped": len(parts) == 2 and v_within < sum(parts),
+            "checkpoints_per_run": int(min(tails)) if tails and len(tails) == len(entries) else 1}
+
+
+def run_variance(b: dict, checkpoints: int) -> float:
+    """Variance of a run's score when it is the mean of `checkpoints` final checkpoints; with
+    one, the measured within-arm variance itself."""
+    if checkpoints == 1 or not math.isfinite(b["v_seed"]):
+        return b["v_within"]
+    return b["v_seed"] + (b["v_checkpoint"] + b["v_eval"]) / checkpoints
+
+
+def power(delta: float, variance: float, seeds: int, comparisons: int,
+          alpha: float = 0.05) -> float:
+    """Power of the two-sided two-sample t-test (seeds a side) to detect `delta`."""
+    df = 2 * seeds - 2
+    crit = stats.t.ppf(1 - alpha / comparisons / 2, df)
+    ncp = delta / math.sqrt(2 * variance / seeds)
+    p = float(stats.nct.sf(crit, df, ncp) + stats.nct.cdf(-crit, df, ncp))
+    return p if math.isfinite(p) else float(ncp > crit)  # scipy's nct fails far out
+
+
+def min_difference(variance: float, seeds: int, comparisons: int, target: float = 0.8
+                   ) -> float:
+    """The smallest difference resolved with `target` power; nan when undefined."""
+    if seeds < 2 or not math.isfinite(variance) or variance <= 0:
+        return float("nan")
+    sd = math.sqrt(variance)
+    return float(optimize.brentq(lambda d: power(d, variance, seeds, comparisons) - target,
+                                 1e-9 * sd, 50 * sd))
+
+
+def seeds_for(delta: float, variance: float, comparisons: int, target: float = 0.8,
+              most: int = 200) -> int | None:
+    """The fewest seeds a side that resolve `delta` with `target` power (None past `most`)."""
+    if not math.isfinite(variance):
+        return None
+    return next((n for n in range(2, most + 1)
+                 if power(delta, variance, n, comparisons) >= target), None)
