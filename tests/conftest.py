@@ -17,10 +17,13 @@ def shared_data() -> Path:
     return path
 
 
-@pytest.fixture(scope="session")
-def device() -> str:
-    """Tests run on CPU; the device is a fixture so GPU runs can override it in one place."""
-    return "cpu"
+DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
+
+
+@pytest.fixture(scope="session", params=DEVICES)
+def device(request) -> str:
+    """Every test that takes it runs on the CPU, and again on CUDA where a GPU is present."""
+    return request.param
 
 
 @pytest.fixture(scope="module")

@@ -159,3 +159,19 @@ def test_trainer_reward_assembly(monkeypatch):
     expect = trainer.inputs[0](trainer._windows[valid])
     assert seen["replay"].shape == (6 * 4, trainer.inputs[0].dim())
     assert torch.equal(seen["replay"], expect)
+
+
+def test_strict_json_writes_null_for_non_finite_numbers(tmp_path) -> None:
+    import json
+    import math
+
+    import numpy as np
+
+    from motionprior import jsonio
+
+    data = {"a": float("nan"), "b": [1.0, float("inf"), np.float32(2.5)], "c": (np.nan, 3)}
+    text = jsonio.dumps(data)
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text) == {"a": None, "b": [1.0, None, 2.5], "c": [None, 3]}
+    jsonio.write(tmp_path / "x.json", {"v": -math.inf})
+    assert json.loads((tmp_path / "x.json").read_text()) == {"v": None}

@@ -19,6 +19,7 @@ def test_readme_walk_table_is_the_committed_evaluation() -> None:
     assert result["eval_seed"] != result["selection_seed"]
     assert result["episodes"] == 32 and result["seconds_cap"] == 20.0
     assert result["fall_rate"] == 0.0 and result["dtw_pose_error_m"] <= 0.05
+    assert result["evaluator"] == 2  # scored by the current pose-error module
     assert len(result["provenance"]["segments"]) == 1
 
 
@@ -52,7 +53,8 @@ def test_eval_markdown_lists_both_frames_and_every_reference() -> None:
     table = eval_markdown(result)
     assert "| DTW pose error vs the training clip, heading frame (m) | 0.0400 |" in table
     assert "| time-aligned pose error, heading frame (m) | 0.0500 |" in table
-    assert "| DTW pose error vs protomotions/amp_humanoid_walk (m) | 0.3000 |" in table
+    assert ("| DTW pose error vs protomotions/amp_humanoid_walk, world axes (m) | 0.3000 |"
+            in table)
     assert ("| DTW pose error vs protomotions/amp_humanoid_walk, heading frame (m) | 0.0600 |"
             in table)
 

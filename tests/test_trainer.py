@@ -14,7 +14,6 @@ import torch
 
 from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
-from motionprior.env.imitation import EnvConfig
 from motionprior.rl.ppo import PPO, PPOConfig
 from motionprior.train.checkpoint import export_policy, load_checkpoint
 from motionprior.train.config import TrainConfig
@@ -85,10 +84,11 @@ def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_librar
     assert m["reward/style"] == pytest.approx(float(rewards[..., 1].mean()), rel=1e-5)
     assert run_training(cfg, tmp_path / "run", progress=False) == 0
     ev, _ = evaluate_checkpoint(tmp_path / "run", 2, 0.5, (), None)
-    assert ev["fall_rate"] >= 0.0 and ev["dtw_pose_error_m"] > 0
+    assert ev["episodes"] == 2 and 0.0 < ev["episode_length_s"] <= 0.5
+    assert ev["dtw_pose_error_m"] > 0.01  # an untrained policy is far from the walk
     # the heading task's errors: an untrained policy barely moves toward 0.8-1.3 m/s targets
+    # (the direction error's values are checked by hand in test_env)
     assert 0.3 < ev["heading_speed_error_mps"] < 2.0
-    assert 0.0 <= ev["heading_direction_error_rad"] <= math.pi
     # evaluated again walking: from the same starts, at the training clip's mean speed
     walking = ev["walking"]
     assert ev["evaluator"] == 2
@@ -157,6 +157,8 @@ def test_cli_train_resume_eval(tmp_path: Path) -> None:
     assert (run / "config.yaml").exists() and (run / "last.pt").exists()
     lines = (run / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == 4
+    # strict JSON: a run without a task has no task loss, written null (not a bare NaN)
+    assert "NaN" not in "".join(lines) and json.loads(lines[0])["weighting/L_G"] is None
     first = json.loads(lines[-1])
     for key in ("episode_length", "reward/style", "disc/amp/d_data", "disc/amp/d_policy",
                 "disc/amp/grad_penalty", "ppo/value_loss", "sps/total", "sps/physics",
@@ -249,7 +251,15 @@ def test_presets_cover_variants() -> None:
     h = preset_config("walk-heading-adaptive-hierarchical")
     assert h.variant == "hierarchical" and h.weighting.rule == "adaptive"
     assert preset_config("walk-tracking").reward == "tracking"
-    assert isinstance(preset_config("walk").env, EnvConfig)
+    assert preset_config("walk-heading-normadv").weighting.rule == "normadv"
+    # every preset is listed in `train --help`, from the table itself
+    from motionprior.train.presets import PRESETS
+
+    p = subprocess.run([*CLI, "train", "--help"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0
+    listed = [line.split(":")[0].strip() for line in p.stdout.split("Presets:")[1]
+              .splitlines()[1:len(PRESETS) + 1]]
+    assert listed == list(PRESETS) and "walk-heading-normadv" in listed
 
 
 TIMING = ("wall_s", "sps/", "time/")
@@ -378,3 +388,15 @@ def test_final_policies_are_kept_evenly_over_the_budgets_last_span(walk_library,
     for k, v in last.items():
         assert torch.equal(v, final["trainer"]["ppo"]["policy"][k])
     assert final_marks(replace(cfg, final_checkpoints=1)) == []
+
+
+def test_trainer_buffers_live_on_its_device(walk_library, device: str) -> None:
+    # on CUDA the env's masks and the discriminator inputs meet the learner there
+    cfg = replace(_small(preset_config("walk-heading-hierarchical")), device=device,
+                  max_samples=64)
+    trainer = Trainer(cfg, walk_library)
+    for buf in (trainer._windows, trainer._valid, trainer._task_r, trainer._track_r,
+                trainer._ep_steps):
+        assert buf.device.type == device
+    m = trainer.iterate()
+    assert math.isfinite(m["reward/style"]) and trainer.samples == 64

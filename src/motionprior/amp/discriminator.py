@@ -42,8 +42,8 @@ class DiscriminatorConfig:
     """Adam learning rate of the discriminator."""
     reward_scale: float = 2.0
     """Multiplier on the style reward (IsaacGymEnvs uses 2.0 with bce). The bce reward is
-    unbounded above (-log(1e-4) x 2 ~ 18 at most); the adaptive/ratio weighting rules clip mean
-    rewards to [0, 1] when they compute L_S."""
+    unbounded above (-log(1e-4) x 2 ~ 18 at most); the adaptive rule measures each reward
+    against its own running baseline, so this scale does not move alpha."""
     normalize_inputs: bool = True
     """Standardise inputs with a running mean/std of the data and policy samples.
     The statistics move on every discriminator step, never when computing rewards."""

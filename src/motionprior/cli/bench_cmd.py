@@ -23,6 +23,7 @@ from typing import Literal
 import torch
 import tyro
 
+from motionprior import jsonio
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import TaskConfig
 
@@ -77,6 +78,10 @@ class TrainBench:
     """Discriminators, as `motionprior train --variant`."""
     target: float = 0.5
     """Ratio training / physics-only that counts as met."""
+    device: str = "cpu"
+    """Torch device of the learner ('cuda' on a GPU machine)."""
+    backend: Literal["cpu", "warp"] = "cpu"
+    """Physics backend: 'cpu' (mujoco.batch) or 'warp' (MuJoCo Warp, the gpu extra)."""
     nproc: tuple[int, ...] = ()
     """Rank counts to compare, each run by torchrun in a child process (every rank gets
     usable cores / ranks simulation threads and one torch thread; num_envs worlds per rank);
@@ -194,7 +199,9 @@ def bench_train(args: TrainBench) -> int:
     world, lead = distributed.world_size(), distributed.rank() == 0
     cfg = TrainConfig(motion=args.motion, reward=args.reward, variant=args.variant,
                       num_steps=args.num_steps, torch_threads=args.torch_threads,
-                      eval_every=0, env=EnvConfig(num_envs=args.num_envs, nthread=args.nthread))
+                      eval_every=0, device=args.device,
+                      env=EnvConfig(num_envs=args.num_envs, nthread=args.nthread,
+                                    backend=args.backend))
     trainer = Trainer(cfg, build_library(args.motion))
     if lead:
         print(_header(trainer.env.cfg.nthread))
@@ -227,7 +234,7 @@ def bench_train(args: TrainBench) -> int:
           f"{_verdict(ratio, args.target)})")
     print("  time shares: " + ", ".join(f"{k} {v / wall:.0%}" for k, v in spent.items()))
     if args.json_out:
-        args.json_out.write_text(json.dumps({"ranks": world, "nthread": trainer.env.cfg.nthread,
+        args.json_out.write_text(jsonio.dumps({"ranks": world, "nthread": trainer.env.cfg.nthread,
                                              "training_sps": train_sps,
                                              "physics_sps": phys_sps}))
     return 0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -10,6 +9,7 @@ from typing import Annotated
 
 import tyro
 
+from motionprior import jsonio
 from motionprior.motion.errors import MotionFileError
 
 
@@ -87,7 +87,7 @@ def cmd_stats(args: StatsArgs) -> int:
     if args.clips:
         s["clips"] = data.report.get("clips", [])
     if args.json:
-        print(json.dumps(s, indent=2))
+        print(jsonio.dumps(s, indent=2))
         return 0
     for split in ("train", "test"):
         t = s[split]

@@ -6,7 +6,6 @@ Bad clips raise MotionFileError, which the dispatcher (cli/main.py) prints as on
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ from typing import Annotated, Literal
 
 import tyro
 
+from motionprior import jsonio
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion
 
@@ -204,7 +204,7 @@ def _print_info(r: dict[str, object]) -> None:
 def cmd_info(args: InfoArgs) -> int:
     report = info_report(args.clip, args.scale, args.body_model)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(jsonio.dumps(report, indent=2))
     else:
         _print_info(report)
     return 0
@@ -317,7 +317,7 @@ def pose_error_main(argv: list[str] | None = None) -> int:
     pred, ref = (load_clip(c, body_model=args.body_model)[0] for c in (args.pred, args.ref))
     r = pose_errors(pred, ref, args.world)
     if args.json:
-        print(json.dumps(r, indent=2))
+        print(jsonio.dumps(r, indent=2))
         return 0
     note = f", REF resampled to {r['fps']:.4g} fps" if r["ref_resampled"] else ""
     print(f"pose error ({r['frame']}), phase-robust DTW: {r['dtw_m']:.6f} m (REF "

@@ -12,7 +12,7 @@ import tyro
 
 from motionprior.errors import InputFileError
 from motionprior.train.config import TrainConfig, read_config
-from motionprior.train.presets import PRESETS, preset_config
+from motionprior.train.presets import PRESETS, preset_config, presets_help
 from motionprior.train.run import resume_training, run_training
 
 
@@ -71,14 +71,12 @@ def _split_resume(argv: list[str]) -> tuple[Path, list[str], bool, list[str]] | 
 
 
 def train_main(argv: list[str]) -> int:
-    """Train a policy. `--preset NAME` picks the starting configuration (walk, walk-ship,
-    walk-heading, walk-tracking, walk-hierarchical, walk-heading-adaptive,
-    walk-heading-hierarchical, walk-heading-adaptive-hierarchical); any field can then be
-    overridden. `--config FILE.yaml` starts from a saved config instead (e.g. a run's
-    config.yaml; strict: unknown keys are errors). `--resume DIR` continues a run exactly as
-    recorded; to change a field on resume, say so: `--resume DIR --override
-    ppo.learning_rate=1e-4` (recorded in the run's provenance with the iteration where it took
-    effect)."""
+    """Train a policy. `--preset NAME` picks the starting configuration (listed below); any
+    field can then be overridden. `--config FILE.yaml` starts from a saved config instead
+    (e.g. a run's config.yaml; strict: unknown keys are errors). `--resume DIR` continues a
+    run exactly as recorded; to change a field on resume, say so: `--resume DIR --override
+    ppo.learning_rate=1e-4` (recorded in the run's provenance with the iteration where it
+    took effect)."""
     preset, rest = _split_option(argv, "--preset")
     config_file, rest = _split_option(rest, "--config")
     preset = preset or "walk"
@@ -107,7 +105,8 @@ def train_main(argv: list[str]) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     args = tyro.cli(RunArgs, args=rest, prog="motionprior train",
-                    default=RunArgs(base), description=train_main.__doc__)
+                    default=RunArgs(base),
+                    description=f"{train_main.__doc__}\n\nPresets:\n{presets_help()}")
     cfg = args.config
     name = Path(config_file).stem if config_file else preset
     out = args.out or Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"

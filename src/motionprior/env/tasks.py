@@ -118,6 +118,11 @@ class HeadingTask:
         return heading_errors(self.direction, self.speed, root_lin_vel)
 
 
+def task_has_reward(cfg: TaskConfig) -> bool:
+    """Whether the configured task gives a reward (read from its class, none built)."""
+    return HeadingTask.has_reward if cfg.name == "heading" else NoTask.has_reward
+
+
 def make_task(cfg: TaskConfig, num_envs: int, device: torch.device) -> NoTask | HeadingTask:
     if cfg.name == "heading":
         return HeadingTask(cfg, num_envs, device)

@@ -16,7 +16,8 @@ def arm_curves(results: list[dict], key: str) -> dict[str, tuple[np.ndarray, np.
         for r in (r for r in results if r["variant"] == variant):
             log = Path(r["run"]) / "metrics.jsonl"
             if log.exists():
-                pts = {d["samples"]: d[key] for d in map(json.loads, log.open()) if key in d}
+                pts = {d["samples"]: d[key] for d in map(json.loads, log.open())
+                       if d.get(key) is not None}
                 series.append(pts)
         if not series:
             continue

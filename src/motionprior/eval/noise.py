@@ -35,7 +35,8 @@ def run_value(entry: dict, key: str) -> float | None:
     tail = [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
     if key.startswith("walking/") and tail:
         return float(np.mean(tail))
-    return float(entry[key]) if key in entry else None
+    value = entry.get(key)
+    return float(value) if value is not None else None
 
 
 def _pooled(groups: list[list[float]]) -> tuple[float, int]:

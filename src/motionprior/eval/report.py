@@ -9,6 +9,7 @@ import math
 import statistics
 from pathlib import Path
 
+from motionprior import jsonio
 from motionprior.eval import noise
 from motionprior.eval.figures import arm_curves, plot_bands
 from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
@@ -234,9 +235,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     labels = {k: n for g in groups.values() for k, n in g}
     noise_lines, budget, power = _noise(results, list(borrowed), primary, args.seeds,
                                         comparisons(summary))
-    (out / "results.json").write_text(json.dumps({"runs": results, "summary": summary,
-                                                  "playback": playback, "noise": budget},
-                                                 indent=2, default=str))
+    jsonio.write(out / "results.json", {"runs": results, "summary": summary,
+                                        "playback": playback, "noise": budget})
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
              "Question: can walking pose error be reduced by custom training data or by "

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from motionprior.motion.errors import MotionFileError
-from motionprior.motion.motion import Motion, blend_frames, frame_arrays
+from motionprior.motion.motion import Motion, blend_frames, frame_arrays, wrap_times
 from motionprior.motion.validate import did_you_mean
 from motionprior.motion.yaml_input import check_mapping, finite_number, read_yaml
 
@@ -55,14 +55,8 @@ class MotionLibrary:
     def state(self, clips: np.ndarray, times: np.ndarray) -> dict[str, np.ndarray]:
         """Interpolated states (numpy, float64) of clips at times; loops wrap with offsets."""
         clips = np.asarray(clips, dtype=np.int64)
-        times = np.asarray(times, dtype=np.float64)
-        dur = self.durations[clips]
-        loop = self.loops[clips]
-        cycles = np.where(loop, np.floor(times / dur), 0.0)
-        local = np.where(loop, times - cycles * dur, np.clip(times, 0.0, dur))
-        pos = local * self._fps[clips]
-        f0 = np.clip(np.floor(pos).astype(np.int64), 0, self._frames[clips] - 2)
-        a = pos - f0
+        f0, a, cycles = wrap_times(times, self.durations[clips], self._fps[clips],
+                                   self._frames[clips], self.loops[clips])
         g0 = self._start[clips] + f0
         return blend_frames(self._table, g0, g0 + 1, a, cycles[:, None] * self._cycle[clips])
 

@@ -123,19 +123,24 @@ class Motion:
         }
 
 
+def wrap_times(times: np.ndarray, duration, fps, frames, loop
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(frame0, blend, cycles) of times in seconds in clips of the given duration, fps, frame
+    count and looping (scalars, or arrays per time): looping clips wrap, others clamp."""
+    times = np.asarray(times, dtype=np.float64)
+    cycles = np.where(loop, np.floor(times / duration), 0.0)
+    local = np.where(loop, times - cycles * duration, np.clip(times, 0.0, duration))
+    pos = local * fps
+    f0 = np.clip(np.floor(pos).astype(np.int64), 0, np.asarray(frames) - 2)
+    return f0, pos - f0, cycles
+
+
 def frame_index(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                              np.ndarray]:
     """(frame0, frame1, blend, cycles) for times in seconds; wraps looping clips."""
-    times = np.asarray(times, dtype=np.float64)
-    if motion.loop:
-        cycles = np.floor(times / motion.duration)
-        local = times - cycles * motion.duration
-    else:
-        cycles = np.zeros_like(times)
-        local = np.clip(times, 0.0, motion.duration)
-    pos = local * motion.fps
-    f0 = np.clip(np.floor(pos).astype(np.int64), 0, motion.num_frames - 2)
-    return f0, f0 + 1, pos - f0, cycles
+    f0, a, cycles = wrap_times(times, motion.duration, motion.fps, motion.num_frames,
+                               motion.loop)
+    return f0, f0 + 1, a, cycles
 
 
 def frame_arrays(motion: Motion) -> dict[str, np.ndarray]:

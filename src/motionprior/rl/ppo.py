@@ -264,7 +264,8 @@ class PPO:
                                       cfg.normalize_advantages)
         old_std = self.policy.std.detach().clone()
 
-        # Accumulated on-device; one transfer at the end instead of one per minibatch.
+        # Accumulated on-device and read once at the end (the adaptive schedule's kl.item()
+        # still reads one number per minibatch).
         c = s.num_channels
         totals = torch.zeros(6 + c, device=self.device)
         num_updates = 0

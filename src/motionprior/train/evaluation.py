@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import replace
 from pathlib import Path
 
+from motionprior import jsonio
 from motionprior.env.imitation import ImitationEnv
 from motionprior.eval.policy_eval import evaluate, playback_score
 from motionprior.motion.io import reference_name
@@ -15,7 +15,7 @@ from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.config import TrainConfig
 from motionprior.train.data import build_library
-from motionprior.train.trainer import Trainer
+from motionprior.train.trainer import Trainer, run_env_config
 
 EVAL_SEED = 1234
 """Default seed of `motionprior eval`; training's selection evaluations use `eval_seed` (100)."""
@@ -30,7 +30,7 @@ def evaluate_trainer(trainer: Trainer) -> dict:
 def _loaded(cfg: TrainConfig, motion_override: str | None, references: tuple[str, ...]):
     """A checkpoint config's evaluation library, env config and references."""
     library = build_library(motion_override or cfg.motion)
-    env_cfg = replace(cfg.env, tracking=cfg.reward == "tracking")
+    env_cfg = run_env_config(cfg)
     # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
     refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
     return library, env_cfg, refs
@@ -71,10 +71,8 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
 
 
 def write_json(path: Path, data) -> None:
-    """Atomic: a temp file beside `path`, renamed over it."""
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    tmp.replace(path)
+    """Atomic strict JSON (`jsonio.write`)."""
+    jsonio.write(path, data)
 
 
 def checkpoint_playback(target: Path, episodes: int, seconds: float, references: tuple[str, ...],

@@ -16,6 +16,7 @@ from motionprior.errors import InputFileError
 from motionprior.rl.networks import ActorCritic
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.data import build_library
+from motionprior.train.trainer import run_env_config
 
 
 class DeterministicActor(nn.Module):
@@ -33,7 +34,7 @@ class DeterministicActor(nn.Module):
 def load_actor(target: Path) -> tuple[DeterministicActor, int, Path]:
     """The checkpoint's actor and its observation width."""
     cfg, state, ckpt = load_policy(target)
-    env_cfg = replace(cfg.env, num_envs=1, tracking=cfg.reward == "tracking")
+    env_cfg = replace(run_env_config(cfg), num_envs=1)
     probe = ImitationEnv(env_cfg, build_library(cfg.motion))
     policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
     return DeterministicActor(policy).eval(), probe.num_obs, ckpt

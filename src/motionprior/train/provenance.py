@@ -3,7 +3,6 @@ iterations, wall-clock), kept in `provenance.json` and inside every checkpoint."
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import subprocess
@@ -16,6 +15,7 @@ import mujoco
 import numpy as np
 import torch
 
+from motionprior import jsonio
 from motionprior.nn import distributed
 
 
@@ -74,6 +74,4 @@ def close_segment(segment: dict, iteration: int, samples: int, wall_s: float) ->
 
 
 def write_provenance(path: Path, segments: list[dict]) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"segments": segments}, indent=2))
-    tmp.replace(path)
+    jsonio.write(path, {"segments": segments})

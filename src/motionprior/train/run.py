@@ -8,6 +8,7 @@ import math
 import time
 from pathlib import Path
 
+from motionprior import jsonio
 from motionprior.nn import distributed
 from motionprior.train.checkpoint import (
     checkpoint_config,
@@ -210,7 +211,7 @@ def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, e
                     if score < best["score"]:
                         best["score"] = score
                         save(out / "best.pt", every_rank=False)
-                log.write(json.dumps(m) + "\n")
+                log.write(jsonio.dumps(m) + "\n")
                 log.flush()
                 for k, v in m.items():
                     if isinstance(v, (int, float)) and math.isfinite(v):

@@ -16,8 +16,8 @@ import torch
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
-from motionprior.env.imitation import ImitationEnv, data_windows, usable_cores
-from motionprior.env.tasks import make_task
+from motionprior.env.imitation import EnvConfig, ImitationEnv, data_windows, usable_cores
+from motionprior.env.tasks import task_has_reward
 from motionprior.motion.library import MotionLibrary
 from motionprior.nn import distributed
 from motionprior.rl.ppo import PPO
@@ -33,8 +33,15 @@ def style_inputs(cfg: TrainConfig) -> list[StyleInput]:
 def weighting_for(cfg: TrainConfig) -> Weighting:
     """The config's weighting rule, told whether its task has a reward; its
     `channel_weights` fix PPO's value heads (for training and for loading checkpoints)."""
-    has_task = make_task(cfg.env.task, 1, torch.device("cpu")).has_reward
-    return make_weighting(cfg.weighting, has_task)
+    return make_weighting(cfg.weighting, task_has_reward(cfg.env.task))
+
+
+def run_env_config(cfg: TrainConfig) -> EnvConfig:
+    """The env a run implies (for training, evaluation, export and the viewers): its
+    discriminators' window as the state history, and the tracking reward for tracking runs."""
+    inputs = style_inputs(cfg) if cfg.reward == "amp" else []
+    history = max([s.window for s in inputs] + [2])
+    return replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
 
 
 RANK_SEED_STRIDE = 10_000
@@ -55,8 +62,7 @@ class Trainer:
         self.world = distributed.world_size()
         seed = cfg.seed + RANK_SEED_STRIDE * distributed.rank()
         self.inputs = style_inputs(cfg) if cfg.reward == "amp" else []
-        history = max([s.window for s in self.inputs] + [2])
-        env_cfg = replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
+        env_cfg = run_env_config(cfg)
         if self.world > 1 and env_cfg.nthread == 0:  # this machine's cores split between ranks
             env_cfg = replace(env_cfg, nthread=max(1, usable_cores()
                                                    // distributed.local_world_size()))
@@ -73,16 +79,19 @@ class Trainer:
         for term in self.prior.terms if self.prior is not None else []:
             distributed.broadcast_module(term.disc)
         n, t = env_cfg.num_envs, cfg.num_steps
-        self._windows = torch.zeros(t, n, history, self.env.history.shape[-1])
-        self._valid = torch.zeros(t, n, dtype=torch.bool)
-        self._task_r = torch.zeros(t, n)
-        self._track_r = torch.zeros(t, n)
+        # rollout buffers on the learner's device, where the env's tensors arrive
+        dev = self.device
+        self._windows = torch.zeros(t, n, env_cfg.history, self.env.history.shape[-1],
+                                    device=dev)
+        self._valid = torch.zeros(t, n, dtype=torch.bool, device=dev)
+        self._task_r = torch.zeros(t, n, device=dev)
+        self._track_r = torch.zeros(t, n, device=dev)
         self.iteration = 0
         self.samples = 0
         self.obs = self.env.reset()
         self.timing = {"physics": 0.0, "inference": 0.0, "update": 0.0}
         self._episode_len: list[float] = []
-        self._ep_steps = torch.zeros(n)
+        self._ep_steps = torch.zeros(n, device=dev)
 
     # ----- one iteration ---------------------------------------------------------------
     def iterate(self) -> dict[str, float]:
@@ -150,7 +159,8 @@ class Trainer:
 
     def _rewards(self, policy_inputs: list[torch.Tensor]) -> dict[str, float]:
         """Write the iteration's mixed rewards into PPO storage (once); returns their means.
-        Just-reset (invalid) steps get zero style reward."""
+        Invalid steps (a world whose simulation blew up, `info["valid"]` False) get zero
+        style reward."""
         storage = self.ppo.storage
         task = self._task_r if self.env.task.has_reward else None
         out: dict[str, float] = {}

@@ -110,14 +110,14 @@ class PolicySource:
         from motionprior.motion.pose_error import reference_match
         from motionprior.sim.kinematics import motion_qpos
         from motionprior.train.checkpoint import policy_from_checkpoint
+        from motionprior.train.trainer import run_env_config
 
         lib = self.library
         # one-hot clip weights: every world tracks the chosen clip
         library = MotionLibrary(lib.motions, np.eye(lib.num_clips)[clip])
         cfg = self.cfg
-        env_cfg = replace(cfg.env, num_envs=worlds, rsi_prob=1.0,
-                          start_at_zero=not random_start, episode_s=seconds + 1.0,
-                          tracking=cfg.reward == "tracking")
+        env_cfg = replace(run_env_config(cfg), num_envs=worlds, rsi_prob=1.0,
+                          start_at_zero=not random_start, episode_s=seconds + 1.0)
         env = ImitationEnv(env_cfg, library, seed=seed)
         act = policy_from_checkpoint(cfg, self._state, env.num_obs, env.num_actions,
                                      self.checkpoint).act_inference

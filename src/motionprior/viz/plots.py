@@ -71,6 +71,7 @@ def read_metrics(path: Path) -> list[dict]:
             continue
         if not isinstance(row, dict):
             continue
+        row = {k: math.nan if v is None else v for k, v in row.items()}  # strict JSON's null
         it = row.get("iteration")
         while isinstance(it, int) and rows and rows[-1].get("iteration", -1) >= it:
             rows.pop()
