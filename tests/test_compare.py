@@ -41,6 +41,7 @@ def test_stats_hand_values() -> None:
         pytest.approx(2 / 252)
 
 
+@pytest.mark.slow
 def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     out = tmp_path / "cmp"
     args = ["--variants", "amp,adaptive,hierarchical", "--task", "none", "--seeds", "2",

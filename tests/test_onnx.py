@@ -49,3 +49,30 @@ def test_export_refuses_a_bad_output(tmp_path: Path, capsys):
     assert "output must be a .onnx file" in capsys.readouterr().err
     assert main(["export", str(tmp_path / "none"), "-o", str(tmp_path / "a.onnx")]) == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_export_needs_neither_the_training_data_nor_shared(tmp_path: Path, capsys):
+    # a checkpoint describes its own policy: its config names a dataset that is gone
+    from motionprior.train.checkpoint import load_checkpoint, save_checkpoint, slim_policy
+
+    state = load_checkpoint(REPO / "checkpoints" / "walk" / "policy.pt")
+    gone = tmp_path / "gone" / "cmu_walks.npz"
+    state = {**state, "config": state["config"].replace("motion: walk",
+                                                        f"motion: {gone}", 1)}
+    assert f"motion: {gone}" in state["config"]
+    save_checkpoint(tmp_path / "run" / "policy.pt", slim_policy(state))
+    out = tmp_path / "p.onnx"
+    assert main(["export", str(tmp_path / "run"), "-o", str(out)]) == 0, capsys.readouterr()
+    assert "obs 81 -> actions 28" in capsys.readouterr().out and out.stat().st_size > 0
+
+
+def test_a_newer_checkpoint_version_is_refused_in_one_line(tmp_path: Path, capsys):
+    from motionprior.train.checkpoint import load_checkpoint, save_checkpoint
+
+    state = load_checkpoint(REPO / "checkpoints" / "walk" / "policy.pt")
+    save_checkpoint(tmp_path / "new.pt", {**state, "version": 9})
+    assert main(["export", str(tmp_path / "new.pt"), "-o", str(tmp_path / "x.onnx")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "new.pt" in err
+    assert "motionprior-policy version 9 is newer than this motionprior reads (up to 1)" in err
+    assert not (tmp_path / "x.onnx").exists()

@@ -97,6 +97,7 @@ def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_librar
     assert walking["dtw_local_pose_error_m"] != ev["dtw_local_pose_error_m"]
 
 
+@pytest.mark.slow
 def test_toy_amp_learns_demo_velocity() -> None:
     """PPO driven only by a discriminator learns the demo transitions x' = x + (0.5, 0).
 
@@ -146,6 +147,7 @@ def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow
 def test_cli_train_resume_eval(tmp_path: Path) -> None:
     run = tmp_path / "run"
     small = ["--env.num-envs", "32", "--num-steps", "16", "--eval-every", "4",
@@ -286,6 +288,7 @@ def _untimed(path: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if not k.startswith(TIMING)} for r in rows]
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None:
     import signal
     import time
@@ -353,6 +356,7 @@ def test_the_old_shipped_configs_stale_key_is_named_with_its_successor() -> None
                               "disc.steps_per_iter?)")
 
 
+@pytest.mark.slow
 def test_stop_at_dtw_ends_the_run_at_the_first_qualifying_evaluation(tmp_path: Path) -> None:
     from motionprior.train.run import run_training
 

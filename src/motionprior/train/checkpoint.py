@@ -17,7 +17,9 @@ from motionprior.rl.ppo import build_policy
 from motionprior.train.config import ConfigError, TrainConfig, config_from_yaml
 from motionprior.train.trainer import weighting_for
 
-FORMATS = ("motionprior-checkpoint", "motionprior-policy")
+VERSIONS = {"motionprior-checkpoint": 2, "motionprior-policy": 1}
+"""Each checkpoint format's newest version this code reads (older ones hold the same keys)."""
+FORMATS = tuple(VERSIONS)
 
 
 class CheckpointError(InputFileError):
@@ -63,6 +65,12 @@ def load_checkpoint(path: Path) -> dict:
     fmt = state.get("format")
     if not isinstance(fmt, str) or fmt not in FORMATS:  # a tensor would compare per element
         raise CheckpointError(path, "not a motionprior checkpoint (no 'format' key of ours)")
+    version = state.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise CheckpointError(path, f"checkpoint has no valid 'version' (got {version!r:.40})")
+    if version > VERSIONS[fmt]:
+        raise CheckpointError(path, f"{fmt} version {version} is newer than this motionprior "
+                                    f"reads (up to {VERSIONS[fmt]}); upgrade motionprior")
     if not isinstance(state.get("config"), str) or not isinstance(state.get("trainer"), dict):
         raise CheckpointError(path, "checkpoint lacks its 'config' text or 'trainer' state")
     t = state["trainer"]
@@ -99,11 +107,30 @@ def load_policy(target: Path) -> tuple[TrainConfig, dict, Path]:
     return checkpoint_config(state, path), state, path
 
 
-def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int, num_actions: int,
+def policy_shapes(state: dict, path: Path | str = "<checkpoint>") -> tuple[int, int]:
+    """(observation width, action count) of a checkpoint's policy, read from its weights (the
+    normaliser's mean and the log-std), so no env or training data is needed to rebuild it."""
+    weights = state["trainer"]["ppo"]["policy"]
+    sizes = []
+    for key in ("obs_norm.mean", "log_std"):
+        t = weights.get(key)
+        if not isinstance(t, torch.Tensor) or t.ndim != 1 or t.numel() == 0:
+            raise CheckpointError(path, f"policy weights lack a 1-D {key} (the policy's shape)")
+        sizes.append(int(t.numel()))
+    return sizes[0], sizes[1]
+
+
+def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int | None = None,
+                           num_actions: int | None = None,
                            path: Path | str = "<checkpoint>") -> ActorCritic:
     """The trained actor-critic (with its observation normaliser) of a checkpoint, built by
-    PPO's own constructor. The weights are checked against it first (names, shapes, dtypes,
-    finite values), so a mismatch names the tensor instead of surfacing as a torch error."""
+    PPO's own constructor, for an env of `num_obs` / `num_actions` (default: the shapes its
+    weights hold). The weights are checked against it first (names, shapes, dtypes, finite
+    values), so a mismatch names the tensor instead of surfacing as a torch error."""
+    if num_obs is None or num_actions is None:
+        shape = policy_shapes(state, path)
+        num_obs = shape[0] if num_obs is None else num_obs
+        num_actions = shape[1] if num_actions is None else num_actions
     policy = build_policy(cfg.ppo, num_obs, num_actions, len(weighting_for(cfg).channel_weights))
     weights = state["trainer"]["ppo"]["policy"]
     _check_weights(path, weights, policy.state_dict())

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 
 from motionprior import jsonio
-from motionprior.env.imitation import ImitationEnv
 from motionprior.eval.policy_eval import evaluate, playback_score
 from motionprior.motion.io import reference_name
 from motionprior.retarget.load import load_clip
@@ -56,8 +54,7 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
                          "choose another")
     library, env_cfg, refs = _loaded(cfg, motion_override, references)
     trainer_state = state["trainer"]
-    probe = ImitationEnv(replace(env_cfg, num_envs=1), library)
-    policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
+    policy = policy_from_checkpoint(cfg, state, path=ckpt)
     result = evaluate(library, env_cfg, policy.act_inference, episodes, seconds, refs, seed,
                       walking_speed=walking_speed(library, refs), turning=turning)
     result = {"checkpoint": str(ckpt), "samples": int(trainer_state["samples"]),

@@ -5,18 +5,14 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-from dataclasses import replace
 from pathlib import Path
 
 import torch
 from torch import nn
 
-from motionprior.env.imitation import ImitationEnv
 from motionprior.errors import InputFileError
 from motionprior.rl.networks import ActorCritic
-from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
-from motionprior.train.data import build_library
-from motionprior.train.trainer import run_env_config
+from motionprior.train.checkpoint import load_policy, policy_from_checkpoint, policy_shapes
 
 
 class DeterministicActor(nn.Module):
@@ -34,10 +30,9 @@ class DeterministicActor(nn.Module):
 def load_actor(target: Path) -> tuple[DeterministicActor, int, Path]:
     """The checkpoint's actor and its observation width."""
     cfg, state, ckpt = load_policy(target)
-    env_cfg = replace(run_env_config(cfg), num_envs=1)
-    probe = ImitationEnv(env_cfg, build_library(cfg.motion))
-    policy = policy_from_checkpoint(cfg, state, probe.num_obs, probe.num_actions, ckpt)
-    return DeterministicActor(policy).eval(), probe.num_obs, ckpt
+    # the shapes from the weights: no env, so no training data (a run's dataset may be gone)
+    policy = policy_from_checkpoint(cfg, state, path=ckpt)
+    return DeterministicActor(policy).eval(), policy_shapes(state, ckpt)[0], ckpt
 
 
 def export_onnx(target: Path, out: Path, opset: int = 17) -> dict[str, object]:
