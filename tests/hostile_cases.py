@@ -42,15 +42,15 @@ from hostile_writers import (
 )
 
 from motionprior.characters import humanoid28 as H
+from motionprior.datasets.build import build_manifest
 from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.deepmimic import load_deepmimic
-from motionprior.motion.library import read_manifest
 from motionprior.motion.npz import load_npz, save_npz
 from motionprior.motion.poselib import load_poselib
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.config import TrainConfig, config_to_yaml, read_config
 
-MANIFEST = "motions:\n  - file: walk\n    weight: 1.0\n  - file: run\n    weight: 0.5\n"
+MANIFEST = "clips:\n  - file: walk\n    weight: 1.0\n  - file: run\n    weight: 0.5\n"
 CONFIG = config_to_yaml(TrainConfig())
 
 
@@ -63,7 +63,7 @@ LOADERS: dict[str, Callable[[Path], Any]] = {
     "deepmimic": load_deepmimic,
     "poselib": lambda p: poselib_to_motion(load_poselib(p), p),
     "npz": load_npz,
-    "manifest": read_manifest,
+    "manifest": build_manifest,
     "checkpoint": _check_ckpt,
     "config": read_config,
 }
@@ -220,47 +220,51 @@ CASES: dict[tuple[str, str], tuple[Writer, str]] = {
                            "'root_quat' frame 9 is not a unit quaternion (norm 2"),
     ("npz", "one_frame"): (_npz(root_pos=np.zeros((1, 3)), root_quat=np.array([[1.0, 0, 0, 0]]),
                                 joint_pos=np.zeros((1, 28))), "at least 2 are needed"),
-    # ---- YAML motion manifests
-    ("manifest", "empty"): (_text("m.yaml", ""), "got an empty file"),
-    ("manifest", "truncated"): (_text("m.yaml", 'motions:\n  - file: "wal'), "invalid YAML"),
+    # ---- YAML dataset manifests (the one manifest format)
+    ("manifest", "empty"): (_text("m.yaml", ""), "a mapping with a 'clips' list"),
+    ("manifest", "truncated"): (_text("m.yaml", 'clips:\n  - file: "wal'), "invalid YAML"),
     ("manifest", "random_bytes"): (_raw("m.yaml", RANDOM), "cannot read file"),
     ("manifest", "png"): (_raw("m.yaml", PNG), "cannot read file"),
     ("manifest", "deep_nesting"): (_raw("m.yaml", b"[" * 5000), "invalid YAML"),
     ("manifest", "bad_date"): (_text("m.yaml", MANIFEST.replace("1.0", "2020-13-45")),
                                "invalid YAML (ValueError"),
-    ("manifest", "list"): (_text("m.yaml", "- file: walk\n"), "must be a mapping"),
-    ("manifest", "scalar"): (_text("m.yaml", "walk\n"), "got a str"),
-    ("manifest", "top_key_misspelt"): (_text("m.yaml", MANIFEST.replace("motions", "motion")),
-                                       "unknown key 'motion' (did you mean 'motions'?)"),
+    ("manifest", "list"): (_text("m.yaml", "- file: walk\n"), "a mapping with a 'clips' list"),
+    ("manifest", "scalar"): (_text("m.yaml", "walk\n"), "a mapping with a 'clips' list"),
+    ("manifest", "old_format"): (_text("m.yaml", MANIFEST.replace("clips", "motions")),
+                                 "'motions:' is the old manifest format"),
+    ("manifest", "top_key_misspelt"): (_text("m.yaml", MANIFEST.replace("clips", "clip")),
+                                       "unknown key 'clip' (did you mean 'clips'?)"),
     ("manifest", "top_key_unknown"): (_text("m.yaml", MANIFEST + "colour: red\n"),
-                                      "unknown key 'colour';"),
+                                      "unknown key 'colour'"),
     ("manifest", "weight_misspelt"): (_text("m.yaml", MANIFEST.replace("weight: 0.5",
                                                                        "weigth: 0.5")),
-                                      "motions[1]: unknown key 'weigth' (did you mean 'weight'?)"),
+                                      "clips[1]: unknown key 'weigth' (did you mean 'weight'?)"),
     ("manifest", "entry_key_unknown"): (_text("m.yaml", MANIFEST.replace("weight: 0.5",
                                                                          "speed: 2")),
-                                        "motions[1]: unknown key 'speed';"),
-    ("manifest", "motions_mapping"): (_text("m.yaml", "motions: {file: walk}\n"),
-                                      "non-empty 'motions' list, got dict"),
-    ("manifest", "motions_empty"): (_text("m.yaml", "motions: []\n"), "non-empty 'motions'"),
-    ("manifest", "entry_string"): (_text("m.yaml", "motions:\n  - walk\n"),
-                                   "motions[0] must be a mapping"),
-    ("manifest", "no_file"): (_text("m.yaml", "motions:\n  - weight: 1\n"),
-                              "motions[0] needs a 'file' entry"),
-    ("manifest", "file_number"): (_text("m.yaml", "motions:\n  - file: 3\n"),
-                                  "motions[0] file must be a non-empty path or clip name, got int"),
-    ("manifest", "file_list"): (_text("m.yaml", "motions:\n  - file: [walk]\n"), "got list"),
-    ("manifest", "file_empty"): (_text("m.yaml", "motions:\n  - file: ''\n"), "got str ''"),
-    ("manifest", "file_nul"): (_text("m.yaml", 'motions:\n  - file: "wa\\0lk"\n'), "'wa\\x00lk'"),
+                                        "clips[1]: unknown key 'speed'"),
+    ("manifest", "clips_mapping"): (_text("m.yaml", "clips: {file: walk}\n"),
+                                    "'clips' must be a non-empty list"),
+    ("manifest", "clips_empty"): (_text("m.yaml", "clips: []\n"), "'clips' must be a non-empty"),
+    ("manifest", "entry_string"): (_text("m.yaml", "clips:\n  - walk\n"),
+                                   "clips[0] must be a mapping"),
+    ("manifest", "no_file"): (_text("m.yaml", "clips:\n  - weight: 1\n"),
+                              "clips[0] needs exactly one of 'glob' and 'file'"),
+    ("manifest", "file_number"): (_text("m.yaml", "clips:\n  - file: 3\n"),
+                                  "clips[0]: 'file' must be a path or a clip name, got int"),
+    ("manifest", "file_list"): (_text("m.yaml", "clips:\n  - file: [walk]\n"), "got list"),
+    ("manifest", "file_empty"): (_text("m.yaml", "clips:\n  - file: ''\n"), "got str ''"),
+    ("manifest", "file_nul"): (_text("m.yaml", 'clips:\n  - file: "wa\\0lk"\n'), "'wa\\x00lk'"),
+    ("manifest", "file_missing"): (_text("m.yaml", MANIFEST + "  - file: nowhere.bvh\n"),
+                                   "clip nowhere: not a file or built-in clip"),
     ("manifest", "weight_string"): (_text("m.yaml", MANIFEST.replace("0.5", "'0.5'")),
-                                    "motions[1]: 'weight' must be a finite number >= 0, got str"),
+                                    "clips[1]: 'weight' must be a finite number >= 0, got str"),
     ("manifest", "weight_bool"): (_text("m.yaml", MANIFEST.replace("0.5", "true")), "got bool"),
     ("manifest", "weight_negative"): (_text("m.yaml", MANIFEST.replace("0.5", "-1")), "got int -1"),
     ("manifest", "weight_nan"): (_text("m.yaml", MANIFEST.replace("0.5", ".nan")), "got float nan"),
     ("manifest", "weight_inf"): (_text("m.yaml", MANIFEST.replace("0.5", ".inf")), "got float inf"),
     ("manifest", "weight_list"): (_text("m.yaml", MANIFEST.replace("0.5", "[1]")), "got list"),
     ("manifest", "all_zero"): (_text("m.yaml", MANIFEST.replace("1.0", "0").replace("0.5", "0")),
-                               "every motion has weight 0"),
+                               "no train clip with a positive weight"),
     # ---- checkpoints
     ("checkpoint", "empty"): (_raw("policy.pt", b""), "not a torch checkpoint (empty file)"),
     ("checkpoint", "truncated"): (_half(_ckpt()), "not a readable checkpoint (truncated"),

@@ -142,3 +142,40 @@ def test_a_clip_file_is_not_a_dataset(tmp_path: Path):
     assert not is_dataset(clip)
     with pytest.raises(MotionFileError, match="not a motionprior-dataset file: missing keys"):
         load_dataset(clip)
+
+
+def test_a_manifest_is_training_data_and_a_reference(tmp_path) -> None:
+    # the one manifest format serves `train --motion`, `eval --reference` and the viewers
+    from motionprior.motion.io import reference_name
+    from motionprior.train.data import build_library
+    from motionprior.train.evaluation import evaluate_checkpoint
+    from motionprior.viz.playback import load_clips
+
+    manifest = tmp_path / "two.yaml"
+    manifest.write_text("test_fraction: 0\nclips:\n  - file: walk\n  - file: run\n"
+                        "    weight: 3\n")
+    lib = build_library(str(manifest))
+    assert [m.name for m in lib.motions] == ["walk", "run"]
+    assert lib.weights.tolist() == [0.25, 0.75]
+    assert list(load_clips(manifest)) == ["walk", "run"]
+    shipped = Path(__file__).resolve().parents[1] / "checkpoints" / "walk" / "policy.pt"
+    result, _ = evaluate_checkpoint(shipped, 2, 1.0, (str(manifest),), tmp_path / "e.json")
+    name = reference_name(manifest)
+    walk, run = (result[f"dtw_local_pose_error_m/{name}/{c}"] for c in ("walk", "run"))
+    assert walk < run  # a walking policy is nearer the walk than the run
+
+
+@pytest.mark.slow
+def test_train_on_the_cmu_walks_manifest(shared_data, tmp_path) -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, "-m", "motionprior.cli.main", "train", "--motion",
+                        str(root / "configs" / "datasets" / "cmu_walks.yaml"), "--out",
+                        str(tmp_path / "run"), "--max-samples", "256", "--env.num-envs", "16",
+                        "--num-steps", "16", "--eval-every", "0", "--no-progress",
+                        "--env.nthread", "1", "--disc.batch-size", "64"],
+                       capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "run" / "policy.pt").is_file()

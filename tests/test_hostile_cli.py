@@ -125,14 +125,15 @@ def test_cli_train_manifest_typo_subprocess(tmp_path: Path) -> None:
     p = _run(["train", "--motion", str(manifest), "--out", str(tmp_path / "run"),
               "--no-progress"] + TINY, tmp_path)
     _expect_cli(p.returncode, p.stderr, manifest,
-                "motions[1]: unknown key 'weigth' (did you mean 'weight'?)")
+                "clips[1]: unknown key 'weigth' (did you mean 'weight'?)")
     assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("manifest", [
-    "motions:\n  - file: walk\n    weight: 0\n",
-    "motions:\n  - file: walk\n    weight: true\n",
-    "motion:\n  - file: walk\n",
+    "clips:\n  - file: walk\n    weight: 0\n",
+    "clips:\n  - file: walk\n    weight: true\n",
+    "clip:\n  - file: walk\n",
+    "motions:\n  - file: walk\n",
 ])
 def test_cli_train_bad_manifest(manifest: str, tmp_path: Path, capsys) -> None:
     path = _text("m.yaml", manifest)(tmp_path)
@@ -144,12 +145,13 @@ def test_cli_train_bad_manifest(manifest: str, tmp_path: Path, capsys) -> None:
 
 def test_cli_train_manifest_naming_a_bad_clip(tmp_path: Path, capsys) -> None:
     clip = _npz(root_pos=_set_rows(7, 2, np.nan))(tmp_path)
-    path = _text("m.yaml", "motions:\n  - file: clip.npz\n")(tmp_path)  # relative to manifest
+    # relative to the manifest; a good clip beside it does not hide it
+    path = _text("m.yaml", f"clips:\n  - file: walk\n  - file: {clip.name}\n")(tmp_path)
     rc = main(["train", "--motion", str(path), "--out", str(tmp_path / "run"), "--no-progress"]
               + TINY)
-    # the line names the manifest, its entry and the clip with the clip's problem
+    # the line names the manifest and the clip with the clip's problem
     _expect_cli(rc, capsys.readouterr().err, path,
-                f"motions[0]: {clip}: NaN or inf in 'root_pos' frame 7")
+                f"clip {clip.stem}: NaN or inf in 'root_pos' frame 7")
     assert not (tmp_path / "run").exists()
 
 

@@ -31,13 +31,13 @@ from hostile_writers import (
     _walk_arrays,
 )
 
+from motionprior.datasets.build import build_manifest
 from motionprior.errors import InputFileError
 from motionprior.motion import quat as Q
 from motionprior.motion import validate
 from motionprior.motion.amp_humanoid import poselib_to_motion
 from motionprior.motion.deepmimic import load_deepmimic
 from motionprior.motion.errors import MotionFileError
-from motionprior.motion.library import read_manifest
 from motionprior.motion.motion import Motion
 from motionprior.motion.npz import load_npz
 from motionprior.motion.poselib import load_poselib
@@ -76,7 +76,8 @@ REQUIRED = {  # the classes of bad input each loader must keep covering
             "fps_zero", "fps_nan", "fps_absurd", "fps_slow", "zero_quat", "denormal_quat",
             "fps_string", "string_frames", "pickled_object"),
     "manifest": ("weight_misspelt", "top_key_misspelt", "file_number", "weight_bool",
-                 "weight_nan", "weight_negative", "list", "motions_mapping"),
+                 "weight_nan", "weight_negative", "list", "clips_mapping", "old_format",
+                 "file_missing"),
     "checkpoint": ("not_dict", "wrong_shape", "code_execution", "nan_weights", "missing_key",
                    "wrong_format", "samples_bool"),
     "config": ("renamed_key", "renamed_nested_key", "string_number", "list_mapping", "nan"),
@@ -96,7 +97,8 @@ def test_the_valid_bases_load(tmp_path: Path) -> None:
     m = poselib_to_motion(load_poselib(_npy(lambda d: None)(tmp_path)), tmp_path / "clip.npy")
     assert m.num_frames == 10 and m.fps == 30.0
     np.testing.assert_array_equal(load_npz(_npz()(tmp_path)).joint_pos, WALK.joint_pos)
-    assert read_manifest(_text("m.yaml", MANIFEST)(tmp_path)) == [("walk", 1.0), ("run", 0.5)]
+    data = build_manifest(_text("m.yaml", MANIFEST)(tmp_path))
+    assert [m.name for m in data.motions] == ["walk", "run"] and data.weights == (1.0, 0.5)
     assert read_config(_text("c.yaml", CONFIG)(tmp_path)) == TrainConfig()
     _check_ckpt(_ckpt()(tmp_path))
 

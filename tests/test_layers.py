@@ -6,6 +6,8 @@ from __future__ import annotations
 import runpy
 from pathlib import Path
 
+import pytest
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "import_graph.py"
 
 
@@ -21,3 +23,19 @@ def test_cycle_detection_finds_a_cycle():
     cycles = runpy.run_path(str(SCRIPT))["cycles"]
     assert cycles({"a": {"b": []}, "b": {"c": []}, "c": {"a": []}}) == [["a", "b", "c", "a"]]
     assert cycles({"a": {"b": []}, "b": {}, "c": {"a": []}}) == []
+
+
+def test_no_tracked_file_is_large() -> None:
+    """Full checkpoints (68 MB), TensorBoard logs and other run output stay out of git: a
+    submission has a size limit, and every committed number comes from small artifacts."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    listed = subprocess.run(["git", "-C", str(root), "ls-files", "-z"], capture_output=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout")
+    files = [root / f for f in listed.stdout.decode().split("\0") if f]
+    large = [(str(f.relative_to(root)), f.stat().st_size) for f in files
+             if f.is_file() and f.stat().st_size > 8 * 2**20]
+    assert not large, f"tracked files over 8 MiB: {large}"
+    assert not [f for f in files if "/tb/" in str(f) or f.name in ("last.pt", "best.pt")]

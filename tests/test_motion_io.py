@@ -242,5 +242,6 @@ def test_custom_dataset_manifest_builds(shared_data) -> None:
 
     root = Path(__file__).resolve().parents[1]
     lib = build_library(str(root / "configs" / "datasets" / "walk_plus_long_walks.yaml"))
-    assert [m.name for m in lib.motions] == ["walk", "long_walk3", "walk_to_ready_mirror"]
+    assert [m.name for m in lib.motions] == ["walk", "humanoid3d_long_walk3",
+                                             "humanoid3d_walk_to_ready_mirror"]
     assert abs(float(lib.weights.sum()) - 1.0) < 1e-9 and float(lib.weights[2]) == 0.2

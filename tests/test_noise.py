@@ -50,6 +50,9 @@ def test_budget_separates_the_three_parts() -> None:
     assert b["checkpoints_per_run"] == 1  # these runs are scored by their final policy
     assert noise.run_variance(b, 1) == b["v_within"]
     assert noise.run_variance(b, 5) == pytest.approx(b["v_seed"] + 2.5e-5 / 5)
+    # the tracking baseline's own spread stays out of the AMP arms' budget
+    more = [*entries, _entry("tracking", 0.01, seed2=0.03), _entry("tracking", 0.09)]
+    assert noise.budget(more, KEY, borrowed) == b
 
 
 def test_run_value_is_the_tail_mean_when_kept() -> None:

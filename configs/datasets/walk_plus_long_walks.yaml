@@ -1,9 +1,8 @@
-# A custom walking dataset: the DeepMimic walk plus the long AMASS-derived walks in
-# ../shared/data (paths relative to this file). Used by `motionprior compare --dataset`.
-motions:
+# A custom walking dataset: the DeepMimic walk plus DeepMimic's long walks in
+# ../shared/data (paths relative to `root`, which is relative to this file).
+root: ../../../shared/data/deepmimic/motions
+clips:
   - file: walk
-    weight: 1.0
-  - file: ../../../shared/data/deepmimic/motions/humanoid3d_long_walk3.txt
-    weight: 1.0
-  - file: ../../../shared/data/deepmimic/motions/humanoid3d_walk_to_ready_mirror.txt
+  - file: humanoid3d_long_walk3.txt
+  - file: humanoid3d_walk_to_ready_mirror.txt
     weight: 0.5

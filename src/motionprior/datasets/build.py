@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionprior.datasets.manifest import ClipSpec, Manifest
+from motionprior.datasets.manifest import ClipSpec, Manifest, read_dataset_manifest
 from motionprior.motion import health
 from motionprior.motion.dataset import Dataset
 from motionprior.motion.errors import MotionFileError
@@ -99,6 +99,16 @@ def build(manifest: Manifest, advance: Callable[[str], None] | None = None) -> D
         raise MotionFileError(manifest.path, "no train clip with a positive weight")
     return Dataset(tuple(motions), tuple(weights), tuple(splits),
                    {"manifest": str(manifest.path), "clips": rows})
+
+
+def build_manifest(path: str | Path) -> Dataset:
+    """A dataset manifest built in memory for training, evaluation or viewing, strictly: a
+    clip that `build` would skip (unreadable, a trim past its end) is an error naming it."""
+    data = build(read_dataset_manifest(path))
+    skipped = [r for r in data.report["clips"] if "skipped" in r]
+    if skipped:
+        raise MotionFileError(path, f"clip {skipped[0]['name']}: {skipped[0]['skipped']}")
+    return data
 
 
 def stats(data: Dataset) -> dict[str, object]:

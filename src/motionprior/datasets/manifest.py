@@ -83,8 +83,9 @@ def _entry(path: Path, root: Path, i: int, item: object) -> list[ClipSpec]:
         raise MotionFileError(path, f"{where}: 'ground' must be clip or frame, got {ground!r}")
     if "file" in item:
         f = item["file"]
-        if not isinstance(f, str) or not f:
-            raise MotionFileError(path, f"{where}: 'file' must be a path or a clip name")
+        if not isinstance(f, str) or not f or "\0" in f:
+            raise MotionFileError(path, f"{where}: 'file' must be a path or a clip name, got "
+                                  f"{type(f).__name__} {f!r:.40}")
         sources = [f if f in builtin_clips() and not (root / f).exists() else str(root / f)]
     else:
         pattern = item["glob"]
@@ -102,6 +103,10 @@ def read_dataset_manifest(path: str | Path) -> Manifest:
     data = read_yaml(path)
     if not isinstance(data, dict):
         raise MotionFileError(path, "a dataset manifest is a mapping with a 'clips' list")
+    if "motions" in data:  # the motion library's own list, before there was one format
+        raise MotionFileError(path, "'motions:' is the old manifest format; list the clips "
+                              "under 'clips:' as {file: NAME_OR_PATH, weight: W} (see "
+                              "configs/datasets/cmu_walks.yaml)")
     for key in data:
         if key not in TOP_KEYS:
             raise MotionFileError(path, f"unknown key {key!r}{did_you_mean(key, TOP_KEYS)}")

@@ -48,11 +48,17 @@ def _pooled(groups: list[list[float]]) -> tuple[float, int]:
     return float(sum(np.var(g, ddof=1) * (len(g) - 1) for g in groups) / df), df
 
 
+BASELINES = ("tracking",)
+"""Arms left out of the budget: the tracking baseline imitates frame by frame, with its own
+(much smaller) spread; the budget is that of the AMP arms compared with each other."""
+
+
 def budget(entries: list[dict], key: str, borrowed: list[dict] = ()) -> dict:
-    """The three variances of `key` (a "walking/..." key) over the comparison's run entries;
-    `borrowed`: entries of other runs in the same setting (e.g. a noise run that kept final
-    checkpoints) whose evaluation-seed and checkpoint parts are pooled in."""
+    """The three variances of `key` (a "walking/..." key) over the comparison's run entries
+    (BASELINES left out); `borrowed`: entries of other runs in the same setting (e.g. a noise
+    run that kept final checkpoints) whose evaluation-seed and checkpoint parts are pooled in."""
     k = walking_key(key)
+    entries = [e for e in entries if e["variant"] not in BASELINES]
     both = [*entries, *borrowed]
     pairs = [(e[key], e["seed2"][k]) for e in both if key in e and k in e.get("seed2", {})]
     v_eval = float(np.mean([(a - b) ** 2 / 2 for a, b in pairs])) if pairs else float("nan")

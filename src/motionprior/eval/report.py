@@ -189,7 +189,8 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
         return f"{1000 * math.sqrt(v):.1f}" if math.isfinite(v) else "not measured"
 
     score = (f"the mean of {k} final checkpoints" if k > 1 else "the final policy alone")
-    lines = ["## Noise budget", "", f"Primary metric, {primary}; sd in mm.", "",
+    lines = ["## Noise budget", "", f"Primary metric, {primary}; sd in mm; the AMP arms "
+             f"({', '.join(noise.BASELINES)} left out: its spread is its own).", "",
              "| source | sd (mm) | degrees of freedom | measured by |", "| --- | --- | --- | --- |",
              f"| evaluation seed | {mm(b['v_eval'])} | {b['df_eval']} | final policies on "
              "evaluation seeds 1234 and 4321 |",

@@ -7,15 +7,11 @@ Pure data code: it never imports the simulator. Clips must carry forward kinemat
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from motionprior.motion.errors import MotionFileError
 from motionprior.motion.motion import Motion, blend_frames, frame_arrays, wrap_times
-from motionprior.motion.validate import did_you_mean
-from motionprior.motion.yaml_input import check_mapping, finite_number, read_yaml
 
 
 class MotionLibrary:
@@ -59,50 +55,3 @@ class MotionLibrary:
                                    self._frames[clips], self.loops[clips])
         g0 = self._start[clips] + f0
         return blend_frames(self._table, g0, g0 + 1, a, cycles[:, None] * self._cycle[clips])
-
-
-_MANIFEST_KEYS = ("motions",)
-_ENTRY_KEYS = ("file", "weight")
-
-
-def read_manifest(path: str | Path) -> list[tuple[str, float]]:
-    """A YAML manifest: `motions: [{file: PATH_OR_BUILTIN_NAME, weight: 1.0}, ...]`.
-
-    Strict: unknown keys (a misspelt `weigth:`) are errors naming the key and the closest known
-    one; `file` is a non-empty string, `weight` (default 1) a finite number >= 0, not a bool,
-    and not every weight is 0. Relative file paths are resolved against the manifest's folder.
-    """
-    path = Path(path)
-    data = read_yaml(path)
-    if not isinstance(data, dict):
-        got = "an empty file" if data is None else f"a {type(data).__name__}"
-        raise MotionFileError(path, f"manifest must be a mapping with a 'motions' list, got {got}")
-    for key in data:
-        if key not in _MANIFEST_KEYS:
-            raise MotionFileError(path, f"unknown key {key!r}{did_you_mean(key, _MANIFEST_KEYS)}"
-                                  "; a manifest has only 'motions'")
-    items = data.get("motions")
-    if not isinstance(items, list) or not items:
-        got = type(items).__name__ if items is not None else "nothing"
-        raise MotionFileError(path, f"manifest needs a non-empty 'motions' list, got {got}")
-    out = []
-    for i, item in enumerate(items):
-        out.append(_manifest_entry(path, i, item))
-    if not any(w > 0 for _, w in out):
-        raise MotionFileError(path, "every motion has weight 0; at least one must be positive")
-    return out
-
-
-def _manifest_entry(path: Path, i: int, item: object) -> tuple[str, float]:
-    where = f"motions[{i}]"
-    item = check_mapping(path, where, item, _ENTRY_KEYS, "{file: walk, weight: 1}",
-                         "; entries have file, weight")
-    if "file" not in item:
-        raise MotionFileError(path, f"{where} needs a 'file' entry")
-    f = item["file"]
-    if not isinstance(f, str) or not f.strip() or "\0" in f:
-        raise MotionFileError(path, f"{where} file must be a non-empty path or clip name, got "
-                              f"{type(f).__name__} {f!r:.40}")
-    weight = finite_number(path, where, "weight", item.get("weight", 1.0))
-    resolved = path.parent / f
-    return (str(resolved) if resolved.exists() else f, float(weight))

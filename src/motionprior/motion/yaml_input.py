@@ -1,4 +1,4 @@
-"""Strict reading of YAML manifests (motion manifests, dataset manifests): the file, its
+"""Strict reading of YAML files (dataset manifests): the file, its
 mappings and its numbers, each problem a one-line `MotionFileError` naming the file and entry."""
 
 from __future__ import annotations

@@ -31,8 +31,8 @@ class ConfigError(InputFileError):
 @dataclass
 class TrainConfig:
     motion: str = "walk"
-    """Training clip: a built-in name (see `motionprior motion list`), a clip file, or a YAML
-    manifest of clips with weights."""
+    """Training clip: a built-in name (see `motionprior motion list`), a clip file, a built
+    dataset (.npz), or a dataset manifest (.yaml: clips with weights; its train split)."""
     reward: Literal["amp", "tracking"] = "amp"
     """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
     against the time-synchronised reference: the Tracking baseline)."""

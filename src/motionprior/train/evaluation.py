@@ -6,13 +6,14 @@ import math
 from pathlib import Path
 
 from motionprior import jsonio
+from motionprior.datasets.build import build_manifest
 from motionprior.eval.policy_eval import evaluate, playback_score
 from motionprior.motion.io import reference_name
 from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.config import TrainConfig
-from motionprior.train.data import build_library
+from motionprior.train.data import build_library, is_manifest
 from motionprior.train.trainer import Trainer, run_env_config
 
 EVAL_SEED = 1234
@@ -29,8 +30,15 @@ def _loaded(cfg: TrainConfig, motion_override: str | None, references: tuple[str
     """A checkpoint config's evaluation library, env config and references."""
     library = build_library(motion_override or cfg.motion)
     env_cfg = run_env_config(cfg)
-    # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training
-    refs = {reference_name(r): with_kinematics(load_clip(r)[0]) for r in references}
+    # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training;
+    # each clip of a dataset manifest is a reference of its own, MANIFEST/CLIP
+    refs = {}
+    for r in references:
+        if is_manifest(r):
+            refs.update({f"{reference_name(r)}/{m.name}": with_kinematics(m)
+                         for m in build_manifest(r).motions})
+        else:
+            refs[reference_name(r)] = with_kinematics(load_clip(r)[0])
     return library, env_cfg, refs
 
 

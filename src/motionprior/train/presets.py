@@ -21,6 +21,11 @@ def _amp(task: bool, variant: str = "amp", rule: str = "fixed") -> TrainConfig:
                        weighting=WeightingConfig(rule=rule, w_task=w_task, w_style=w_style))
 
 
+WALK_SAMPLES = 10_000_000
+"""`walk`'s budget: plain AMP first reached 0.05 m with no falls at 7.2-9.8M samples
+(results/samples-to-0.05, 3 seeds); the default 2M stops before it stands."""
+
+
 def _ship() -> TrainConfig:
     # the shipped checkpoints/walk: `walk` with a fixed sample budget and selection
     # evaluations long enough (20 s) to see falls, on seeds disjoint from `eval`'s
@@ -38,7 +43,9 @@ def _tracking() -> TrainConfig:
 
 
 PRESETS: dict[str, tuple[str, Callable[[], TrainConfig]]] = {
-    "walk": ("AMP, pure style on the DeepMimic walk", lambda: _amp(False)),
+    "walk": ("AMP, pure style on the DeepMimic walk, 10M samples (30-60 min on 2 CPU cores):"
+             " the budget where the repo's walks stopped falling and reached 0.05 m",
+             lambda: replace(_amp(False), max_samples=WALK_SAMPLES)),
     "walk-ship": ("the shipped checkpoint's: walk, 16M samples, 20 s selection evaluations",
                   _ship),
     "walk-heading": ("AMP with the target-heading task (w_G = w_S = 0.5)", lambda: _amp(True)),

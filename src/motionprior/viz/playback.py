@@ -16,7 +16,7 @@ import numpy as np
 
 from motionprior.motion.errors import MotionFileError
 from motionprior.motion.io import list_clips
-from motionprior.motion.library import MotionLibrary, read_manifest
+from motionprior.motion.library import MotionLibrary
 from motionprior.motion.motion import Motion, interpolate
 
 
@@ -51,13 +51,16 @@ def is_policy(target: str | Path) -> bool:
 
 
 def load_clips(target: str | Path) -> dict[str, Motion]:
-    """Clips by name from a clip (file or built-in name), a YAML manifest or a folder."""
+    """Clips by name from a clip (file or built-in name), a dataset manifest (every split) or
+    a folder."""
     # imported here: retargeting imports mujoco, which must wait for the GL backend choice
     from motionprior.retarget.load import load_clip
 
     p = Path(target)
     if p.suffix.lower() in (".yaml", ".yml"):
-        pairs = [(Path(f).stem, load_clip(f)[0]) for f, _ in read_manifest(p)]
+        from motionprior.datasets.build import build_manifest
+
+        pairs = [(m.name, m) for m in build_manifest(p).motions]
     elif p.is_dir():
         pairs = [(e.name, load_clip(e.path)[0]) for e in list_clips(p) if e.error is None]
         if not pairs:
