@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from motionprior.train.evaluation import eval_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,3 +74,35 @@ def test_readme_generated_blocks_are_their_files() -> None:
     # a block whose file changed is out of date
     stale = readme.replace("<!-- end generated -->", "typed by hand\n<!-- end generated -->", 1)
     assert sync.synced(stale) != stale
+
+
+@pytest.mark.slow
+def test_demo_from_a_non_editable_install_evaluates_the_shipped_policy(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    wheel = tmp_path / "wheel"
+    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                        "--no-build-isolation", "-q", "-w", str(wheel), str(ROOT)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    site = tmp_path / "site"
+    p = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",
+                        str(site), *map(str, wheel.glob("*.whl"))],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    shipped = site / "motionprior" / "data" / "policies" / "walk.pt"
+    assert shipped.read_bytes() == (ROOT / "checkpoints" / "walk" / "policy.pt").read_bytes()
+    # the installed copy, not this checkout: run from elsewhere with only site/ on the path
+    run = tmp_path / "elsewhere"
+    run.mkdir()
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(site), "HOME": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-c", "import motionprior, sys; "
+                        "from motionprior.cli.main import main; "
+                        "print(motionprior.__file__); sys.exit(main(sys.argv[1:]))", "demo",
+                        "--train-minutes", "0", "--episodes", "2"], cwd=run, env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines()[0].startswith(str(site))
+    assert f"shipped checkpoint {shipped}" in p.stdout and "no shipped checkpoint" not in p.stdout
+    assert "fall_rate" in p.stdout

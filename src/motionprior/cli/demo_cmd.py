@@ -24,8 +24,9 @@ class DemoArgs:
     """Folder of the poselib reference clips whose conversion floors are printed."""
     train_minutes: float = 3.0
     """Length of the brief training run (0: skip)."""
-    checkpoint: Path = Path(__file__).resolve().parents[3] / "checkpoints" / "walk"
-    """Shipped checkpoint (run folder or .pt file) evaluated at the end."""
+    checkpoint: Path = Path(__file__).parents[1] / "data" / "policies" / "walk.pt"
+    """Shipped checkpoint (run folder or .pt file) evaluated at the end: by default the
+    walking policy in the package's data (checkpoints/walk/policy.pt in the repository)."""
     episodes: int = 8
     """Evaluation episodes of the shipped checkpoint (20 s cap)."""
 
