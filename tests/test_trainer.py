@@ -404,3 +404,29 @@ def test_trainer_buffers_live_on_its_device(walk_library, device: str) -> None:
         assert buf.device.type == device
     m = trainer.iterate()
     assert math.isfinite(m["reward/style"]) and trainer.samples == 64
+
+
+@pytest.mark.slow
+def test_training_on_a_capture_warns_of_its_health_and_grounds_it(tmp_path: Path) -> None:
+    from motionprior.motion import bvh_humanoid28
+    from motionprior.motion.bvh import format_bvh
+    from motionprior.motion.io import load_motion
+
+    walk = load_motion("walk")
+    sunk = walk.root_pos - [0.0, 0.0, 0.05]  # the capture's feet 5 cm below the floor
+    bvh = tmp_path / "sunk.bvh"
+    bvh.write_text(format_bvh(bvh_humanoid28.to_bvh(sunk, walk.root_quat, walk.joint_pos,
+                                                    walk.fps)))
+    tiny = ["--max-samples", "128", "--env.num-envs", "8", "--num-steps", "16", "--eval-every",
+            "0", "--no-progress", "--env.nthread", "1", "--disc.batch-size", "32"]
+    p = _run(["train", "--motion", str(bvh), "--out", str(tmp_path / "a"), *tiny], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert f"warning: {bvh}: lowest foot point -0.0" in p.stderr and "--ground" in p.stderr
+    p = _run(["train", "--motion", str(bvh), "--ground", "clip", "--out", str(tmp_path / "b"),
+              *tiny], tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "lowest foot point" not in p.stderr  # grounded before training
+    assert "ground: clip" in (tmp_path / "b" / "config.yaml").read_text()
+    p = _run(["train", "--ground", "clip", "--out", str(tmp_path / "c"), *tiny], tmp_path)
+    assert p.returncode == 2 and "--ground is for your own clip files" in p.stderr
+    assert not (tmp_path / "c").exists()

@@ -33,6 +33,10 @@ class TrainConfig:
     motion: str = "walk"
     """Training clip: a built-in name (see `motionprior motion list`), a clip file, a built
     dataset (.npz), or a dataset manifest (.yaml: clips with weights; its train split)."""
+    ground: Literal["none", "clip", "frame"] = "none"
+    """A single clip file (your capture): put its lowest foot point on the floor, once for the
+    clip ('clip', flight phases stay) or in every frame ('frame'), as `motion convert --ground`
+    does. A manifest grounds per clip itself."""
     reward: Literal["amp", "tracking"] = "amp"
     """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
     against the time-synchronised reference: the Tracking baseline)."""

@@ -13,7 +13,7 @@ from motionprior.retarget.load import load_clip
 from motionprior.sim.kinematics import with_kinematics
 from motionprior.train.checkpoint import load_policy, policy_from_checkpoint
 from motionprior.train.config import TrainConfig
-from motionprior.train.data import build_library, is_manifest
+from motionprior.train.data import build_library, is_manifest, run_library
 from motionprior.train.trainer import Trainer, run_env_config
 
 EVAL_SEED = 1234
@@ -28,7 +28,7 @@ def evaluate_trainer(trainer: Trainer) -> dict:
 
 def _loaded(cfg: TrainConfig, motion_override: str | None, references: tuple[str, ...]):
     """A checkpoint config's evaluation library, env config and references."""
-    library = build_library(motion_override or cfg.motion)
+    library = build_library(motion_override) if motion_override else run_library(cfg)
     env_cfg = run_env_config(cfg)
     # any clip the trainer could use: captures (BVH, AMASS) are retargeted as for training;
     # each clip of a dataset manifest is a reference of its own, MANIFEST/CLIP

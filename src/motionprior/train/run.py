@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from motionprior.train.config import (
     config_to_yaml,
     read_config,
 )
-from motionprior.train.data import build_library
+from motionprior.train.data import capture_warnings, run_library
 from motionprior.train.evaluation import evaluate_trainer
 from motionprior.train.provenance import close_segment, new_segment, write_provenance
 from motionprior.train.trainer import Trainer
@@ -96,7 +97,11 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
     if resume and int(state.get("world_size", 1)) != world:
         raise ConfigError(out / "last.pt", f"was written by {state.get('world_size', 1)} "
                           f"rank(s); resume it with the same number (this start has {world})")
-    library = build_library(cfg.motion)
+    library = run_library(cfg)
+    if lead and not resume:
+        for line in capture_warnings(cfg.motion, library):
+            print(f"warning: {line} (see `motionprior motion info`; `--ground clip` grounds "
+                  "a clip, `motion convert` fixes more)", file=sys.stderr)
     try:  # a config the trainer refuses (e.g. adaptive weighting without a task) is bad input
         trainer = Trainer(cfg, library)
     except ValueError as e:

@@ -98,10 +98,10 @@ class PolicySource:
 
     def __post_init__(self) -> None:
         from motionprior.train.checkpoint import load_policy
-        from motionprior.train.data import build_library
+        from motionprior.train.data import run_library
 
         self.cfg, self._state, self.checkpoint = load_policy(self.target)
-        self.library = build_library(self.cfg.motion)
+        self.library = run_library(self.cfg)
         self.clip_names = [m.name for m in self.library.motions]
 
     def playback(self, clip: int, fps: float, seconds: float, worlds: int = 1,
