@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import torch
 
+from motionprior.amp.demo import data_windows
 from motionprior.amp.inputs import hierarchical, plain_amp
 from motionprior.env import features as F
 from motionprior.env.imitation import (
     EnvConfig,
     ImitationEnv,
-    data_windows,
     reference_state,
 )
 from motionprior.motion.io import load_motion

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 import torch
 
+from motionprior.amp.demo import data_windows
 from motionprior.amp.inputs import hierarchical, plain_amp
 from motionprior.env import features as F
 from motionprior.env import rotations as R
-from motionprior.env.imitation import EnvConfig, data_windows
+from motionprior.env.imitation import EnvConfig
 from motionprior.env.tasks import TaskConfig
 from motionprior.motion.io import load_motion
 from motionprior.motion.library import MotionLibrary

@@ -45,7 +45,7 @@ def test_reward_is_one_on_the_reference_and_each_term_responds(library):
                           motion_qvel(s["root_quat"], s["root_lin_vel"], s["root_ang_vel"],
                                       s["joint_vel"]))
     sim, ref = env.sim_state(), F.KinState.from_motion_state(s)
-    m = env._masses
+    m = env.tracking._masses
     bodies = torch.from_numpy(env.backend.state().xpos.astype(np.float32))
     ref_bodies = torch.as_tensor(s["body_pos"], dtype=torch.float32)
     torch.testing.assert_close(bodies, ref_bodies, atol=1e-5, rtol=0)
@@ -219,9 +219,9 @@ def test_observation_after_a_cycle_boundary_uses_the_new_anchor(library):
     for _ in range(steps):
         obs, _, term, trunc, _ = env.step(torch.zeros(1, 28))
         assert not (term.any() or trunc.any())
-    assert env.tracker.cycle[0] == 1 and float(env.tracker.shift.abs().sum()) > 0
+    assert env.tracking.tracker.cycle[0] == 1 and float(env.tracking.tracker.shift.abs().sum()) > 0
     raw, bodies = _raw(library, env.reference_time() + env.dt)
-    ref = env.tracker.anchored(raw)
+    ref = env.tracking.tracker.anchored(raw)
     torch.testing.assert_close(obs[:, 83:83 + 49], relative_frame(env.sim_state(), ref))
 
 
@@ -232,11 +232,11 @@ def test_a_reset_world_starts_its_centre_of_mass_velocity_on_the_reference(libra
     under zero actions)."""
     env = _env(library, 4)
     env.reset()
-    torch.testing.assert_close(env.tracker.prev_com, env.tracker.prev_ref_com, atol=1e-4,
-                               rtol=0)
-    raw_com = env.tracker.prev_ref_com.clone()
+    tracker = env.tracking.tracker
+    torch.testing.assert_close(tracker.prev_com, tracker.prev_ref_com, atol=1e-4, rtol=0)
+    raw_com = env.tracking.tracker.prev_ref_com.clone()
     env.step(torch.zeros(4, 28))
-    ref_vel = (env.tracker.prev_ref_com - raw_com) / env.dt
-    sim_vel = (env.tracker.prev_com - raw_com) / env.dt
+    ref_vel = (env.tracking.tracker.prev_ref_com - raw_com) / env.dt
+    sim_vel = (env.tracking.tracker.prev_com - raw_com) / env.dt
     assert float(ref_vel[:, :2].norm(dim=-1).min()) > 0.5  # the walk moves on
     assert float((sim_vel - ref_vel).norm(dim=-1).max()) < 0.5

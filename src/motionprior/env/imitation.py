@@ -12,9 +12,8 @@ import torch
 from motionprior.characters import humanoid28
 from motionprior.env import features as F
 from motionprior.env import rotations as R
-from motionprior.env.rewards import centre_of_mass, tracking_reward
 from motionprior.env.tasks import TaskConfig, make_task
-from motionprior.env.tracking import ReferenceTracker, frame_dim, phase_features, relative_frame
+from motionprior.env.tracking import Tracking
 from motionprior.motion import quat as Q
 from motionprior.motion.library import MotionLibrary
 from motionprior.sim.backend import Backend, make_backend
@@ -103,11 +102,15 @@ class ImitationEnv:
         self.ref_time0 = np.zeros(n)
         self.layout = F.LAYOUT
         self.history = torch.zeros(n, cfg.history, self.layout.dim, device=self.device)
+        masses = torch.as_tensor(self.model.body_mass[1:], dtype=torch.float32,
+                                 device=self.device)
+        # the Tracking baseline's reference, observation, reward and terminations (None: AMP)
+        self.tracking = (Tracking(cfg.track_frames, cfg.track_termination_m, library, n,
+                                  self.device, masses, self.dt,
+                                  lambda clips, times: reference_state(library, clips, times))
+                         if cfg.tracking else None)
         self.num_obs = (F.feature_dim(F.amp_features, self.layout) + self.task.obs_dim
-                        + (2 + cfg.track_frames * frame_dim(self.layout) if cfg.tracking else 0))
-        self.tracker = ReferenceTracker(library, n, self.device)
-        self._masses = torch.as_tensor(self.model.body_mass[1:], dtype=torch.float32,
-                                       device=self.device)
+                        + (self.tracking.obs_dim if self.tracking else 0))
         self.num_actions = humanoid28.NUM_DOF
         self.bad_state_count = 0
         self._default_qpos = self.model.qpos0.copy()
@@ -126,27 +129,10 @@ class ImitationEnv:
     def reference_time(self) -> np.ndarray:
         return self.ref_time0 + self.steps.numpy() * self.dt
 
-    def _raw_reference(self, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
-        """Every world's reference state and (N, 15, 3) body positions at `times`, before
-        anchoring."""
-        s = reference_state(self.library, self.ref_clip, times)
-        body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
-        return F.KinState.from_motion_state(s, self.device), body
-
-    def _com(self, bodies: np.ndarray | torch.Tensor) -> torch.Tensor:
-        """Centres of mass of (N, 15, 3) body positions (float32, on the env's device)."""
-        if isinstance(bodies, np.ndarray):  # a copy: the backend's arrays are read-only views
-            bodies = torch.from_numpy(bodies.astype(np.float32))
-        return centre_of_mass(bodies.to(self.device, torch.float32), self._masses)
-
     def _observation(self, state: F.KinState) -> torch.Tensor:
         parts = [F.amp_features(state), self.task.observation(state.root_quat)]
-        if self.cfg.tracking:
-            now = self.reference_time()
-            parts.append(phase_features(self.library, self.ref_clip, now, self.device))
-            for i in range(1, self.cfg.track_frames + 1):
-                ref = self.tracker.anchored(self._raw_reference(now + i * self.dt)[0])
-                parts.append(relative_frame(state, ref))
+        if self.tracking:
+            parts.append(self.tracking.observation(state, self.ref_clip, self.reference_time()))
         return torch.cat(parts, dim=-1)
 
     # ----- resets ------------------------------------------------------------------------
@@ -164,10 +150,11 @@ class ImitationEnv:
         if self.cfg.start_at_zero:
             times = np.zeros_like(times)
         self.ref_clip[ids], self.ref_time0[ids] = clips, times
-        self.tracker.reset(ids, clips, times)
+        if self.tracking:
+            self.tracking.reset(ids, clips, times)
         rsi = torch.rand(len(ids), generator=g).numpy() < self.cfg.rsi_prob
         # tracking needs the reference's body positions too (its centre of mass)
-        s = reference_state(lib, clips, times) if self.cfg.tracking else lib.state(clips, times)
+        s = reference_state(lib, clips, times) if self.tracking else lib.state(clips, times)
         qpos = np.tile(self._default_qpos, (len(ids), 1))
         qvel = np.zeros((len(ids), self.model.nv))
         # default-pose worlds start at the reference's ground position, facing its heading
@@ -193,9 +180,8 @@ class ImitationEnv:
             hist[torch.as_tensor(rsi), :-1] = self.layout.pack(ref).reshape(
                 -1, k - 1, self.layout.dim)
         self.history[tid] = hist
-        if self.cfg.tracking:
-            self.tracker.start_com(ids, self._com(self.backend.state().xpos[ids]),
-                                   self._com(s["body_pos"]))
+        if self.tracking:
+            self.tracking.started(ids, self.backend.state().xpos[ids], s["body_pos"])
 
     def state_dict(self) -> dict[str, object]:
         task = {k: v.clone() for k, v in vars(self.task).items() if isinstance(v, torch.Tensor)}
@@ -203,7 +189,7 @@ class ImitationEnv:
                 "steps": self.steps.clone(), "ref_clip": torch.from_numpy(self.ref_clip.copy()),
                 "ref_time0": torch.from_numpy(self.ref_time0.copy()),
                 "history": self.history.clone(), "task": task,
-                "tracker": self.tracker.state_dict(),
+                **({"tracker": self.tracking.state_dict()} if self.tracking else {}),
                 "generator": self.generator.get_state(), "bad_states": self.bad_state_count}
 
     def load_state_dict(self, state: dict) -> None:
@@ -212,8 +198,8 @@ class ImitationEnv:
         self.ref_clip = state["ref_clip"].numpy().copy()
         self.ref_time0 = state["ref_time0"].numpy().copy()
         self.history = state["history"].clone().to(self.device)
-        if "tracker" in state:  # checkpoints before re-anchoring had none (identity anchors)
-            self.tracker.load_state_dict(state["tracker"])
+        if self.tracking and "tracker" in state:  # none before re-anchoring: identity anchors
+            self.tracking.load_state_dict(state["tracker"])
         for k, v in state["task"].items():
             setattr(self.task, k, v.clone().to(self.device))
         self.generator.set_state(state["generator"])
@@ -256,25 +242,16 @@ class ImitationEnv:
         if self.cfg.early_termination:
             contact = torch.as_tensor(raw.ground_contact.max(1) > 0, device=self.device)
             fell = fell | contact
-        if self.cfg.tracking:
-            now = self.reference_time()
-            raw_ref, raw_bodies = self._raw_reference(now)
-            ref = self.tracker.anchored(raw_ref)
-            com_vel, ref_com_vel = self.tracker.com_velocities(
-                self._com(raw.xpos), self._com(raw_bodies), self.dt)
-            info["tracking_reward"] = tracking_reward(state, ref, com_vel, ref_com_vel)
-            if self.cfg.track_termination_m > 0:
-                gap = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1)
-                fell = fell | (gap > self.cfg.track_termination_m)
-            self.tracker.reanchor(state, raw_ref, self.ref_clip, now)
+        if self.tracking:
+            info["tracking_reward"], off = self.tracking.step(state, raw.xpos, self.ref_clip,
+                                                              self.reference_time())
+            fell = fell | off
         obs = self._observation(state)  # after re-anchoring: next frames as the reward sees them
         terminated = fell | bad
         truncated = (self.steps >= self.max_steps).to(self.device) & ~terminated
-        if self.cfg.tracking:
-            # a tracked non-looping clip ends with its reference
-            ended = ~self.library.loops[self.ref_clip] & (
-                self.reference_time() >= self.library.durations[self.ref_clip])
-            truncated = truncated | (torch.as_tensor(ended, device=self.device) & ~terminated)
+        if self.tracking:  # a tracked non-looping clip ends with its reference
+            ended = self.tracking.ended(self.ref_clip, self.reference_time())
+            truncated = truncated | (ended & ~terminated)
         reward = torch.where(bad, torch.zeros_like(reward), reward)
         info["final_obs"] = obs
         self.bad_state_count += int(bad_np.sum())
@@ -299,22 +276,3 @@ def reference_state(library: MotionLibrary, clips: np.ndarray, times: np.ndarray
     s = library.state(clips, times)
     s["body_pos"] = pose_bodies(s)
     return s
-
-
-def data_windows(library: MotionLibrary, n: int, history: int, dt: float,
-                 generator: torch.Generator, device: torch.device | str = "cpu",
-                 layout: F.StateLayout = F.LAYOUT) -> torch.Tensor:
-    """(n, history, layout.dim) windows of reference states, the discriminator's data samples,
-    built by the same state layout and feature functions as the simulated windows.
-
-    A window ends at a uniform time of its clip; on a non-looping clip it must also start
-    inside the clip, so its end lies in [span, duration] (else windows freeze at the clip's
-    ends, where the library clamps time)."""
-    clips = library.sample_clips(n, generator)
-    span = dt * (history - 1)
-    lead = np.where(library.loops[clips], 0.0, np.minimum(span, library.durations[clips]))
-    times = library.sample_times(clips, generator, end_margin=lead) + lead
-    past = times[:, None] - dt * np.arange(history - 1, -1, -1)[None, :]
-    s = reference_state(library, np.repeat(clips, history), past.reshape(-1))
-    vec = layout.pack(F.KinState.from_motion_state(s, device))
-    return vec.reshape(n, history, layout.dim)

@@ -20,6 +20,7 @@ import torch
 
 from motionprior.env import features as F
 from motionprior.env import rotations as R
+from motionprior.env.rewards import centre_of_mass, tracking_reward
 from motionprior.motion.library import MotionLibrary
 
 
@@ -130,3 +131,77 @@ def phase_features(library: MotionLibrary, clips: np.ndarray, times: np.ndarray,
     """(sin, cos) of the clip phase 2 pi t / duration."""
     phase = torch.as_tensor(2 * np.pi * times / library.durations[clips], dtype=torch.float32)
     return torch.stack([torch.sin(phase), torch.cos(phase)], -1).to(device)
+
+
+class Tracking:
+    """The Tracking baseline's part of an env, composed into `ImitationEnv` as its task is:
+    the re-anchored reference of each world, what the policy observes of it, DeepMimic's
+    imitation reward, and its terminations. `reference(clips, times)` gives reference
+    states with body positions (the env's `reference_state`); `masses` (15,) weigh the
+    centres of mass."""
+
+    enabled = True
+
+    def __init__(self, frames: int, termination_m: float, library: MotionLibrary,
+                 num_envs: int, device: torch.device, masses: torch.Tensor, dt: float,
+                 reference) -> None:
+        self.frames, self.termination_m, self.dt = frames, termination_m, dt
+        self.library, self.device, self._masses = library, device, masses
+        self._reference = reference
+        self.tracker = ReferenceTracker(library, num_envs, device)
+        self.obs_dim = 2 + frames * frame_dim()
+
+    def _com(self, bodies: np.ndarray | torch.Tensor) -> torch.Tensor:
+        """Centres of mass of (N, 15, 3) body positions (float32, on the env's device)."""
+        if isinstance(bodies, np.ndarray):  # a copy: the backend's arrays are read-only views
+            bodies = torch.from_numpy(bodies.astype(np.float32))
+        return centre_of_mass(bodies.to(self.device, torch.float32), self._masses)
+
+    def _raw(self, clips: np.ndarray, times: np.ndarray) -> tuple[F.KinState, torch.Tensor]:
+        """Every world's reference state and (N, 15, 3) body positions, before anchoring."""
+        s = self._reference(clips, times)
+        body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
+        return F.KinState.from_motion_state(s, self.device), body
+
+    def observation(self, state: F.KinState, clips: np.ndarray, now: np.ndarray
+                    ) -> torch.Tensor:
+        """The phase and the next `frames` reference frames in the character's heading frame."""
+        parts = [phase_features(self.library, clips, now, self.device)]
+        for i in range(1, self.frames + 1):
+            parts.append(relative_frame(state, self.tracker.anchored(
+                self._raw(clips, now + i * self.dt)[0])))
+        return torch.cat(parts, dim=-1)
+
+    def reset(self, ids: np.ndarray, clips: np.ndarray, times: np.ndarray) -> None:
+        self.tracker.reset(ids, clips, times)
+
+    def started(self, ids: np.ndarray, sim_bodies: np.ndarray, ref_bodies: np.ndarray) -> None:
+        """Worlds `ids` were set to their start states (body positions of the character and of
+        its reference): the centre-of-mass velocities start from there."""
+        self.tracker.start_com(ids, self._com(sim_bodies), self._com(ref_bodies))
+
+    def step(self, state: F.KinState, sim_bodies: np.ndarray, clips: np.ndarray,
+             now: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+        """After a control step: the imitation reward (N,) and the worlds that fell off their
+        reference (a hand or foot farther than `termination_m`); then re-anchors."""
+        raw_ref, raw_bodies = self._raw(clips, now)
+        ref = self.tracker.anchored(raw_ref)
+        com_vel, ref_com_vel = self.tracker.com_velocities(
+            self._com(sim_bodies), self._com(raw_bodies), self.dt)
+        reward = tracking_reward(state, ref, com_vel, ref_com_vel)
+        off = torch.zeros(len(clips), dtype=torch.bool, device=self.device)
+        if self.termination_m > 0:
+            off = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1) > self.termination_m
+        self.tracker.reanchor(state, raw_ref, clips, now)
+        return reward, off
+
+    def ended(self, clips: np.ndarray, now: np.ndarray) -> torch.Tensor:
+        """Worlds whose non-looping clip has ended: a tracked reference ends the episode."""
+        done = ~self.library.loops[clips] & (now >= self.library.durations[clips])
+        return torch.as_tensor(done, device=self.device)
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        return self.tracker.state_dict()
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        self.tracker.load_state_dict(state)

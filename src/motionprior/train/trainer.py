@@ -13,10 +13,11 @@ from dataclasses import replace
 import numpy as np
 import torch
 
+from motionprior.amp.demo import data_windows
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
-from motionprior.env.imitation import EnvConfig, ImitationEnv, data_windows, usable_cores
+from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import task_has_reward
 from motionprior.motion.library import MotionLibrary
 from motionprior.nn import distributed
