@@ -430,3 +430,24 @@ def test_training_on_a_capture_warns_of_its_health_and_grounds_it(tmp_path: Path
     p = _run(["train", "--ground", "clip", "--out", str(tmp_path / "c"), *tiny], tmp_path)
     assert p.returncode == 2 and "--ground is for your own clip files" in p.stderr
     assert not (tmp_path / "c").exists()
+
+
+def test_policy_inputs_from_per_state_features_equal_featurised_windows(walk_library) -> None:
+    # each state featurised once (and the reset worlds' new history) gives exactly what
+    # featurising every step's whole window gives, resets included
+    cfg = replace(_small(preset_config("walk-heading-hierarchical")), num_steps=24)
+    trainer = Trainer(cfg, walk_library)
+    windows, dones, step = [], [], trainer.env.step
+
+    def recording(actions):
+        out = step(actions)
+        windows.append(out[4]["window"].clone())
+        dones.append(out[2] | out[3])
+        return out
+
+    trainer.env.step = recording
+    trainer.iterate()
+    assert any(d.any() for d in dones)  # resets happened: early falls of an untrained policy
+    for k, s in enumerate(trainer.inputs):
+        for t, w in enumerate(windows):
+            assert torch.equal(trainer._inputs[k][t], s(w)), (s.name, t)

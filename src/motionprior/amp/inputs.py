@@ -28,8 +28,13 @@ class StyleInput:
         """(B, H, layout.dim) state windows -> (B, window * feature_dim) inputs, from the
         window's last `window` states."""
         w = windows[:, -self.window:]
-        b = w.shape[0]
-        return self.features(self.layout.unpack(w)).reshape(b, -1)
+        return self.featurise(w).reshape(w.shape[0], -1)
+
+    def featurise(self, states: torch.Tensor) -> torch.Tensor:
+        """(..., layout.dim) packed states -> (..., feature_dim): each state on its own, so a
+        rollout's states are featurised once and windows built from their features."""
+        f = self.features(self.layout.unpack(states))  # unpack flattens the leading dims
+        return f.reshape(*states.shape[:-1], f.shape[-1])
 
     def dim(self) -> int:
         return self.window * F.feature_dim(self.features, self.layout)

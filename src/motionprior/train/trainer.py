@@ -82,15 +82,16 @@ class Trainer:
         n, t = env_cfg.num_envs, cfg.num_steps
         # rollout buffers on the learner's device, where the env's tensors arrive
         dev = self.device
-        self._windows = torch.zeros(t, n, env_cfg.history, self.env.history.shape[-1],
-                                    device=dev)
+        # each style input's policy inputs per step, built from per-state features: a state
+        # is featurised once when it enters the window, not once per window it is part of
+        self._inputs = [torch.zeros(t, n, s.dim(), device=dev) for s in self.inputs]
         self._valid = torch.zeros(t, n, dtype=torch.bool, device=dev)
         self._task_r = torch.zeros(t, n, device=dev)
         self._track_r = torch.zeros(t, n, device=dev)
         self.iteration = 0
         self.samples = 0
         self.obs = self.env.reset()
-        self.timing = {"physics": 0.0, "inference": 0.0, "update": 0.0}
+        self.timing = {"physics": 0.0, "inference": 0.0, "features": 0.0, "update": 0.0}
         self._episode_len: list[float] = []
         self._ep_steps = torch.zeros(n, device=dev)
 
@@ -98,8 +99,12 @@ class Trainer:
     def iterate(self) -> dict[str, float]:
         cfg, env, ppo = self.cfg, self.env, self.ppo
         tic = time.perf_counter
-        phys = infer = 0.0
+        phys = infer = feat = 0.0
         finished: list[torch.Tensor] = []
+        t0 = tic()
+        # the features of each input's window so far: the env's history, featurised
+        rings = [s.featurise(env.history[:, -s.window:]) for s in self.inputs]
+        feat += tic() - t0
         for step in range(cfg.num_steps):
             t0 = tic()
             actions = ppo.act(self.obs)
@@ -107,24 +112,31 @@ class Trainer:
             obs, task_r, term, trunc, info = env.step(actions)
             t2 = tic()
             ppo.process_env_step(None, term, trunc, info["final_obs"])  # rewards: _rewards
-            self._windows[step] = info["window"]
+            t3 = tic()
+            done = term | trunc
+            for k, s in enumerate(self.inputs):  # the window ending at the new state
+                new = s.featurise(info["window"][:, -1])
+                rings[k] = torch.cat([rings[k][:, 1:], new[:, None]], dim=1)
+                self._inputs[k][step] = rings[k].flatten(1)
+                if done.any():  # the reset worlds' windows start from their new history
+                    rings[k][done] = s.featurise(env.history[done][:, -s.window:])
+            t4 = tic()
+            feat += t4 - t3
             self._valid[step] = info["valid"]
             self._task_r[step] = task_r
             if "tracking_reward" in info:
                 self._track_r[step] = info["tracking_reward"]
             self._ep_steps += 1
-            done = term | trunc
             if done.any():
                 finished.append(self._ep_steps[done].clone())
                 self._ep_steps[done] = 0
             self.obs = obs
             phys += t2 - t1
-            infer += (t1 - t0) + (tic() - t2)
+            infer += (t1 - t0) + (t3 - t2) + (tic() - t4)
         t3 = tic()
-        # the policy's discriminator inputs, featurised once: scored here, stored in the replay
-        # buffers (valid windows only) after the PPO update
-        flat = self._windows.flatten(0, 1)
-        policy_inputs = [s(flat) for s in self.inputs]
+        # the policy's discriminator inputs: scored here, stored in the replay buffers (valid
+        # windows only) after the PPO update
+        policy_inputs = [x.flatten(0, 1) for x in self._inputs]
         metrics = self._rewards(policy_inputs)
         ppo.compute_returns(self.obs)
         metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
@@ -136,7 +148,8 @@ class Trainer:
         upd = tic() - t3
         self.iteration += 1
         self.samples += cfg.num_steps * env.num_envs * self.world  # all ranks' samples
-        for k, v in (("physics", phys), ("inference", infer), ("update", upd)):
+        for k, v in (("physics", phys), ("inference", infer), ("features", feat),
+                     ("update", upd)):
             self.timing[k] += v
         if finished:
             self._episode_len = torch.cat(finished).tolist()[-200:]
@@ -154,7 +167,7 @@ class Trainer:
         return metrics
 
     def _data_inputs(self, n: int) -> list[torch.Tensor]:
-        h = self._windows.shape[2]
+        h = self.env.history.shape[1]
         w = data_windows(self.env.library, n, h, self.env.dt, self.generator, self.device)
         return [s(w) for s in self.inputs]
 
