@@ -451,3 +451,17 @@ def test_policy_inputs_from_per_state_features_equal_featurised_windows(walk_lib
     for k, s in enumerate(trainer.inputs):
         for t, w in enumerate(windows):
             assert torch.equal(trainer._inputs[k][t], s(w)), (s.name, t)
+
+
+def test_a_config_of_a_newer_schema_is_refused_in_one_line(tmp_path: Path) -> None:
+    from motionprior.train.config import config_to_yaml
+
+    text = config_to_yaml(preset_config("walk"))
+    assert "schema: 1" in text
+    path = tmp_path / "new.yaml"
+    path.write_text(text.replace("schema: 1", "schema: 2"))
+    p = _run(["train", "--config", str(path), "--out", str(tmp_path / "run")], tmp_path)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
+    assert str(path) in p.stderr and "config schema 2 is not one this motionprior reads" in \
+        p.stderr
+    assert not (tmp_path / "run").exists()

@@ -24,6 +24,10 @@ from motionprior.errors import InputFileError, closest
 from motionprior.rl.ppo import PPOConfig
 
 
+CONFIG_SCHEMA = 1
+"""The newest config schema this code reads (raise it, with a migration, when keys change)."""
+
+
 class ConfigError(InputFileError):
     """A config file (or an override) has an unknown key or a value of the wrong type."""
 
@@ -85,7 +89,14 @@ class TrainConfig:
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
     weighting: WeightingConfig = field(default_factory=WeightingConfig)
 
+    schema: int = 1
+    """Version of this config's keys (CONFIG_SCHEMA); a newer one is refused. Configs
+    written before the field existed are version 1."""
+
     def __post_init__(self) -> None:
+        if isinstance(self.schema, bool) or not 1 <= self.schema <= CONFIG_SCHEMA:
+            raise ValueError(f"config schema {self.schema} is not one this motionprior reads "
+                             f"(1 to {CONFIG_SCHEMA}); upgrade motionprior")
         if self.final_checkpoints < 0:
             raise ValueError(f"final_checkpoints must be >= 0, got {self.final_checkpoints}")
         if not 0.0 <= self.final_span < 1.0:
