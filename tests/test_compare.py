@@ -355,10 +355,11 @@ def test_playback_is_0_on_the_training_clip_and_the_gap_to_another() -> None:
 
     refs = {name: with_kinematics(load_motion(name)) for name in ("run", "walk")}
     scores = playback_score(build_library("walk"), EnvConfig(nthread=1), 3, 1.0, refs)
-    for key in ("pose_error_m", "dtw_pose_error_m", "local_pose_error_m",
-                "dtw_local_pose_error_m"):
+    for key in ("pose_error_m", "local_pose_error_m"):  # time-aligned: exactly the clip
         assert scores[key] == 0.0
-    # the walk as an extra reference starts at its frame 0, not at each world's start time:
-    # DTW pins both ends, so a 1 s stretch from another phase keeps some error; a run, more
-    assert 0.0 < scores["dtw_local_pose_error_m/walk"] < 0.1
-    assert scores["dtw_local_pose_error_m/run"] > 0.15
+    # matched: the reference resampled to 4x the rollout's rate, a quarter-frame apart at most
+    for key in ("dtw_pose_error_m", "dtw_local_pose_error_m", "dtw_local_pose_error_m/walk"):
+        assert scores[key] < 2e-3
+    # the walk as an extra reference is tiled: each world's start phase costs nothing; a run
+    # is a different motion
+    assert scores["dtw_local_pose_error_m/run"] > 0.1  # 0.136 measured

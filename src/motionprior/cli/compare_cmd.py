@@ -239,8 +239,10 @@ def main(argv: list[str]) -> int:
             if args.commit:
                 git_commit([run], f"compare {args.out.name}: {run.name} finished")
         results.append({"variant": variant, "seed": seed, "run": str(run), **read_run(run)})
-    borrowed = [{"variant": "noise", "run": str(r), **read_run(r)} for folder in args.noise_from
-                for r in sorted((folder / "runs").glob("*")) if (r / "eval.json").exists()]
+    # runs named VARIANT-sSEED like this comparison's, kept out of its arms
+    borrowed = [{"variant": r.name.rsplit("-s", 1)[0], "seed": int(r.name.rsplit("-s", 1)[1]),
+                 "run": str(r), **read_run(r)} for folder in args.noise_from
+                for r in sorted((folder / "runs").glob("*-s*")) if (r / "eval.json").exists()]
     if results:
         write_report(args, results, tuple(remaining),
                      playback(args, results, references), borrowed)

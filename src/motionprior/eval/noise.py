@@ -70,12 +70,13 @@ def budget(entries: list[dict], key: str, borrowed: list[dict] = ()) -> dict:
             by_arm.setdefault(e["variant"], []).append(float(e[key]))
     v_within, df_within = _pooled(list(by_arm.values()))
     parts = [v for v in (v_ckpt, v_eval) if math.isfinite(v)]
-    v_seed = max(0.0, v_within - sum(parts)) if len(parts) == 2 else float("nan")
+    v_seed = (max(0.0, v_within - sum(parts)) if len(parts) == 2 and math.isfinite(v_within)
+              else float("nan"))
     tails = [len(e["tail"]) for e in entries if "tail" in e]
     return {"key": key, "v_eval": v_eval, "df_eval": len(pairs), "v_checkpoint": v_ckpt,
             "v_checkpoint_observed": v_tail, "df_checkpoint": df_tail, "v_within": v_within,
             "df_within": df_within, "v_seed": v_seed,
-            "seed_clamped": len(parts) == 2 and v_within < sum(parts),
+            "seed_clamped": bool(math.isfinite(v_seed) and v_within < sum(parts)),
             "checkpoints_per_run": int(min(tails)) if tails and len(tails) == len(entries) else 1}
 
 

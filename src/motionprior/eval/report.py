@@ -173,6 +173,28 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     return [*lines, ""]
 
 
+def _beside(results: list[dict], borrowed: list[dict], primary: str) -> str:
+    """How the borrowed runs of an arm (same setting, not among its seeds) score beside the
+    arm's own seeds: one sentence, '' without such runs."""
+    out = []
+    for r in borrowed:
+        mine = [v for v in (noise.run_value(e, primary) for e in results
+                            if e["variant"] == r["variant"]) if v is not None]
+        if not mine or primary not in r:
+            continue
+        tail = noise.run_value(r, primary)
+        where = ("below" if r[primary] < min(mine) else "above" if r[primary] > max(mine)
+                 else "inside the range of")
+        out.append(f"{r['variant']}-s{r['seed']} of {Path(r['run']).parent.parent} (the same "
+                   f"setting, another seed) scores {r[primary]:.3f} m with its final policy"
+                   + (f" ({tail:.3f} m, the mean of its {len(r['tail'])} final checkpoints)"
+                      if "tail" in r else "")
+                   + f": {where} {r['variant']}'s {len(mine)} seeds here ({min(mine):.3f}-"
+                   f"{max(mine):.3f} m)" + (", so they understate its spread"
+                                            if where != "inside the range of" else "") + ".")
+    return " ".join(out)
+
+
 def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
            arms: int) -> tuple[list[str], dict, str]:
     """The noise budget section, its numbers, and the answer's sentence on resolving power."""
@@ -197,7 +219,8 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
              f"| checkpoint | {mm(b['v_checkpoint'])} | {b['df_checkpoint']} | the kept final "
              "checkpoints of a run (5 over its last 10 % of samples), less the evaluation seed |",
              f"| training seed | {mm(b['v_seed'])} | {b['df_within']} | the within-arm spread "
-             f"of final policies ({mm(b['v_within'])} mm), less the two above |", ""]
+             f"of final policies ({mm(b['v_within'])}"
+             + (" mm" if math.isfinite(b["v_within"]) else "") + "), less the two above |", ""]
     if borrowed:
         lines += [f"Evaluation-seed and checkpoint parts include {len(borrowed)} run(s) of "
                   + ", ".join(sorted({str(Path(r['run']).parent.parent) for r in borrowed}))
@@ -207,18 +230,21 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
                   "and evaluation parts together, so the training-seed part is clamped at 0: "
                   "the seeds here understate the spread one run's final checkpoint has, and the "
                   "resolvable differences below are optimistic.", ""]
-    sentence = ""
+    beside = _beside(results, borrowed, primary)
+    lines += [beside, ""] if beside else []
+    power = ""
     if math.isfinite(design):
         five = b["seeds_for_5mm_mean_of_5"]
-        sentence = (f"This design ({seeds} seeds per arm, each run scored by {score}, "
-                    f"Bonferroni over {arms} comparisons) resolves differences of "
-                    f"{1000 * design:.1f} mm with 80 % power (two-sided 0.05); 5 mm would need "
-                    f"{b['seeds_for_5mm'] or 'over 200'} seeds per arm"
-                    + (f", or {five} with each run scored by the mean of 5 final checkpoints"
-                       if five and k == 1 else "") + ".")
-        lines += [sentence + f" Uncorrected: {1000 * b['min_difference_uncorrected_m']:.1f} mm. "
+        power = (f"This design ({seeds} seeds per arm, each run scored by {score}, "
+                 f"Bonferroni over {arms} comparisons) resolves differences of "
+                 f"{1000 * design:.1f} mm with 80 % power (two-sided 0.05); 5 mm would need "
+                 f"{b['seeds_for_5mm'] or 'over 200'} seeds per arm"
+                 + (f", or {five} with each run scored by the mean of 5 final checkpoints"
+                    if five and k == 1 else "") + ".")
+        lines += [power + f" Uncorrected: {1000 * b['min_difference_uncorrected_m']:.1f} mm. "
                   "Checkpoints are treated as independent draws, so averaging them is credited "
                   "at most.", ""]
+    sentence = " ".join(x for x in (beside, power) if x)
     return lines, b, sentence
 
 

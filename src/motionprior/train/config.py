@@ -23,7 +23,6 @@ from motionprior.env.imitation import EnvConfig
 from motionprior.errors import InputFileError, closest
 from motionprior.rl.ppo import PPOConfig
 
-
 CONFIG_SCHEMA = 1
 """The newest config schema this code reads (raise it, with a migration, when keys change)."""
 
