@@ -157,7 +157,7 @@ def test_trainer_reward_assembly(monkeypatch):
     # the replay buffer got the valid windows only, featurised by the style input
     valid = torch.ones(6, 5, dtype=torch.bool)
     valid[:, 1] = False
-    expect = trainer.inputs[0](trainer._windows[valid])
+    expect = trainer._inputs[0][valid]  # each step's features of its window
     assert seen["replay"].shape == (6 * 4, trainer.inputs[0].dim())
     assert torch.equal(seen["replay"], expect)
 

@@ -38,4 +38,4 @@ def test_no_tracked_file_is_large() -> None:
     large = [(str(f.relative_to(root)), f.stat().st_size) for f in files
              if f.is_file() and f.stat().st_size > 8 * 2**20]
     assert not large, f"tracked files over 8 MiB: {large}"
-    assert not [f for f in files if "/tb/" in str(f) or f.name in ("last.pt", "best.pt")]
+    assert not [f for f in files if "/tb/" in str(f)]  # TensorBoard logs

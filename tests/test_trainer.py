@@ -339,7 +339,9 @@ def test_config_file_with_a_renamed_key_is_refused(tmp_path: Path) -> None:
     p = _run(["train", "--config", str(typo), "--out", str(tmp_path / "y")], tmp_path)
     assert p.returncode == 2 and "env.num_envs must be an integer" in p.stderr
     ok = tmp_path / "ok.yaml"
-    ok.write_text(good.replace("max_samples: 2000000", "max_samples: 128"))
+    budget = f"max_samples: {preset_config('walk').max_samples}"
+    assert budget in good  # else the run below would train the preset's whole budget
+    ok.write_text(good.replace(budget, "max_samples: 128"))
     p = _run(["train", "--config", str(ok), "--out", str(tmp_path / "z"), "--eval-every",
               "0", "--no-progress"], tmp_path)
     assert p.returncode == 0, p.stderr
@@ -399,7 +401,7 @@ def test_trainer_buffers_live_on_its_device(walk_library, device: str) -> None:
     cfg = replace(_small(preset_config("walk-heading-hierarchical")), device=device,
                   max_samples=64)
     trainer = Trainer(cfg, walk_library)
-    for buf in (trainer._windows, trainer._valid, trainer._task_r, trainer._track_r,
+    for buf in (*trainer._inputs, trainer._valid, trainer._task_r, trainer._track_r,
                 trainer._ep_steps):
         assert buf.device.type == device
     m = trainer.iterate()
