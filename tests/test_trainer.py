@@ -64,7 +64,9 @@ def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> N
     assert resumed.samples == straight.samples
     for a, b in zip(_params(straight), _params(resumed), strict=True):
         assert torch.equal(a, b)
-    assert straight.weighting.state_dict() == resumed.weighting.state_dict()
+    # every tensor of the state: networks, normalisers, optimisers, replay buffers, worlds,
+    # generators, weighting
+    _same(straight.state_dict(), resumed.state_dict(), preset)
 
 
 def test_normadv_trains_two_value_heads_and_its_checkpoint_evaluates(walk_library,
