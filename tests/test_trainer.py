@@ -403,7 +403,7 @@ def test_trainer_buffers_live_on_its_device(walk_library, device: str) -> None:
     cfg = replace(_small(preset_config("walk-heading-hierarchical")), device=device,
                   max_samples=64)
     trainer = Trainer(cfg, walk_library)
-    for buf in (*trainer._inputs, trainer._valid, trainer._task_r, trainer._track_r,
+    for buf in (trainer._states, trainer._valid, trainer._task_r, trainer._track_r,
                 trainer._ep_steps):
         assert buf.device.type == device
     m = trainer.iterate()

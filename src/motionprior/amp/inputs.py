@@ -49,3 +49,28 @@ def hierarchical(window: int = 10, beta: float = 0.5,
     """r_S = beta r_L + (1 - beta) r_H."""
     return [StyleInput("local", F.local_features, 2, beta, layout),
             StyleInput("global", F.global_features, window, 1.0 - beta, layout)]
+
+
+def rollout_inputs(inp: StyleInput, bases: torch.Tensor, base_row: torch.Tensor,
+                   start: torch.Tensor, states: torch.Tensor) -> torch.Tensor:
+    """The style input of every step's window of a rollout, each state featurised once.
+
+    `states` (T, N, D): each step's new state; `bases` (M, H, D): the histories episodes
+    began from (the env's history at the rollout's start, and each reset world's refilled
+    one); for each (step, world), `base_row` (T, N) is its episode's row of `bases` and
+    `start` (T, N) the step of the episode's first new state. The window ending at step t
+    holds the states of positions t - w + 1 .. t: a new state where the position is inside
+    the episode, else its base's entry H - (start - position). Returns (T, N, w * F)."""
+    t, n, _ = states.shape
+    m, h, _ = bases.shape
+    w = inp.window
+    pool = torch.cat([inp.featurise(bases).reshape(m * h, -1),
+                      inp.featurise(states).reshape(t * n, -1)])
+    pos = (torch.arange(t)[:, None, None] - (w - 1) + torch.arange(w)[None, None, :]
+           ).expand(t, n, w)
+    begin = start[:, :, None].expand(t, n, w)
+    world = torch.arange(n)[None, :, None].expand(t, n, w)
+    new = m * h + pos * n + world
+    old = base_row[:, :, None] * h + (pos - begin + h)
+    index = torch.where(pos >= begin, new, old).to(pool.device)
+    return pool[index.reshape(-1)].reshape(t, n, -1)

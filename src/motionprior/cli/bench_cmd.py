@@ -244,8 +244,8 @@ def bench_train(args: TrainBench) -> int:
 
 def _feature_saving(trainer, per_iteration_s: float) -> str:
     """What featurising each state once saves against storing and featurising every step's
-    whole state window (the trainer's way before): memory of the rollout's discriminator
-    inputs and featurisation time, both measured here."""
+    whole state window (the trainer's way before): memory of the rollout's kept states (the
+    bases of reset episodes aside) and featurisation time, both measured here."""
     t, n = trainer.cfg.num_steps, trainer.env.num_envs
     hist = trainer.env.history
     windows = hist[None].expand(t, -1, -1, -1).reshape(t * n, *hist.shape[1:]).clone()
@@ -253,9 +253,9 @@ def _feature_saving(trainer, per_iteration_s: float) -> str:
     for s in trainer.inputs:
         s(windows)
     every = time.perf_counter() - tic
-    mb = sum(x.numel() * x.element_size() for x in trainer._inputs) / 2**20
+    mb = trainer._states.numel() * trainer._states.element_size() / 2**20
     window_mb = windows.numel() * windows.element_size() / 2**20
-    return (f"  discriminator inputs   {mb:.1f} MB per iteration (whole state windows: "
+    return (f"  rollout states kept   {mb:.1f} MB per iteration (whole state windows: "
             f"{window_mb:.1f} MB); featurising {1000 * per_iteration_s:.0f} ms per iteration "
             f"(every window's states featurised: {1000 * every:.0f} ms)")
 

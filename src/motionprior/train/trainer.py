@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from motionprior.amp.demo import data_windows
-from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp
+from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp, rollout_inputs
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
@@ -82,9 +82,12 @@ class Trainer:
         n, t = env_cfg.num_envs, cfg.num_steps
         # rollout buffers on the learner's device, where the env's tensors arrive
         dev = self.device
-        # each style input's policy inputs per step, built from per-state features: a state
-        # is featurised once when it enters the window, not once per window it is part of
-        self._inputs = [torch.zeros(t, n, s.dim(), device=dev) for s in self.inputs]
+        # the rollout's new states, and (in iterate) the histories its episodes began from:
+        # windows are built from their features, each state featurised once
+        self._states = torch.zeros(t, n, self.env.history.shape[-1], device=dev)
+        self._base_row = torch.zeros(t, n, dtype=torch.long)
+        self._start = torch.zeros(t, n, dtype=torch.long)
+        self._inputs: list[torch.Tensor] = []  # the last rollout's policy inputs (T, N, dim)
         self._valid = torch.zeros(t, n, dtype=torch.bool, device=dev)
         self._task_r = torch.zeros(t, n, device=dev)
         self._track_r = torch.zeros(t, n, device=dev)
@@ -101,10 +104,8 @@ class Trainer:
         tic = time.perf_counter
         phys = infer = feat = 0.0
         finished: list[torch.Tensor] = []
-        t0 = tic()
-        # the features of each input's window so far: the env's history, featurised
-        rings = [s.featurise(env.history[:, -s.window:]) for s in self.inputs]
-        feat += tic() - t0
+        bases = [env.history.clone()]  # where this rollout's episodes begin: rows 0..N-1
+        row, begin = torch.arange(env.num_envs), torch.zeros(env.num_envs, dtype=torch.long)
         for step in range(cfg.num_steps):
             t0 = tic()
             actions = ppo.act(self.obs)
@@ -114,12 +115,15 @@ class Trainer:
             ppo.process_env_step(None, term, trunc, info["final_obs"])  # rewards: _rewards
             t3 = tic()
             done = term | trunc
-            for k, s in enumerate(self.inputs):  # the window ending at the new state
-                new = s.featurise(info["window"][:, -1])
-                rings[k] = torch.cat([rings[k][:, 1:], new[:, None]], dim=1)
-                self._inputs[k][step] = rings[k].flatten(1)
-                if done.any():  # the reset worlds' windows start from their new history
-                    rings[k][done] = s.featurise(env.history[done][:, -s.window:])
+            self._states[step] = info["window"][:, -1]  # the new state, before any reset
+            self._base_row[step], self._start[step] = row, begin
+            if done.any():  # the reset worlds' episodes begin from their refilled history
+                ids = torch.nonzero(done.cpu()).flatten()
+                row = row.clone()
+                row[ids] = sum(len(b) for b in bases) + torch.arange(len(ids))
+                begin = begin.clone()
+                begin[ids] = step + 1
+                bases.append(env.history[done].clone())
             t4 = tic()
             feat += t4 - t3
             self._valid[step] = info["valid"]
@@ -133,10 +137,15 @@ class Trainer:
             self.obs = obs
             phys += t2 - t1
             infer += (t1 - t0) + (t3 - t2) + (tic() - t4)
-        t3 = tic()
         # the policy's discriminator inputs: scored here, stored in the replay buffers (valid
         # windows only) after the PPO update
+        t5 = tic()
+        base = torch.cat(bases)
+        self._inputs = [rollout_inputs(s, base, self._base_row, self._start, self._states)
+                        for s in self.inputs]
         policy_inputs = [x.flatten(0, 1) for x in self._inputs]
+        t3 = tic()
+        feat += t3 - t5
         metrics = self._rewards(policy_inputs)
         ppo.compute_returns(self.obs)
         metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
