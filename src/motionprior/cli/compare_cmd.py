@@ -215,18 +215,13 @@ def main(argv: list[str]) -> int:
                                f"(evaluator {EVALUATOR})")
             else:
                 print(f"{run.name}: finished, skipped")
-        elif args.reevaluate and trained(run):
-            print(f"{run.name}: trained, evaluating", flush=True)
-            evaluate_run(run, run / "last.pt", args.episodes, args.seconds, references,
-                         motion_override=args.motion)
-            export_policy(run / "last.pt", run / FINAL_POLICY)
-            if args.commit:
-                git_commit([run], f"compare {args.out.name}: {run.name} evaluated")
-        elif args.report_only or args.reevaluate:
+        elif args.report_only or (args.reevaluate and not trained(run)):
             remaining.append(run.name)
             continue
         else:
-            if (run / "last.pt").exists():  # exactly the recorded configuration
+            if args.reevaluate:  # trained (elsewhere), not yet evaluated
+                print(f"{run.name}: trained, evaluating", flush=True)
+            elif (run / "last.pt").exists():  # exactly the recorded configuration
                 print(f"{run.name}: resuming")
                 resume_training(run, progress=sys.stdout.isatty())
             else:
@@ -237,7 +232,8 @@ def main(argv: list[str]) -> int:
             # the evaluated policy, small enough to commit (policy.pt is best.pt's)
             export_policy(run / "last.pt", run / FINAL_POLICY)
             if args.commit:
-                git_commit([run], f"compare {args.out.name}: {run.name} finished")
+                git_commit([run], f"compare {args.out.name}: {run.name} "
+                           + ("evaluated" if args.reevaluate else "finished"))
         results.append({"variant": variant, "seed": seed, "run": str(run), **read_run(run)})
     # runs named VARIANT-sSEED like this comparison's, kept out of its arms
     borrowed = [{"variant": r.name.rsplit("-s", 1)[0], "seed": int(r.name.rsplit("-s", 1)[1]),
@@ -262,7 +258,8 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
     starts, under amp's env config: what a perfect imitator would score against each reference.
     Read from PLAYBACK when it was computed for these inputs, else computed and written there;
     None without an amp run, or (with a note) when a reference cannot be read."""
-    from motionprior.train.evaluation import checkpoint_playback, write_json
+    from motionprior import jsonio
+    from motionprior.train.evaluation import checkpoint_playback
 
     amp = next((Path(r["run"]) for r in results if r["variant"] == "amp"), None)
     if amp is None:
@@ -283,5 +280,5 @@ def playback(args: CompareArgs, results: list[dict], references: tuple[str, ...]
     except (MotionFileError, OSError) as e:
         print(f"note: no played-back row in the report ({e})")
         return None
-    write_json(path, {"inputs": inputs, "scores": values})
+    jsonio.write(path, {"inputs": inputs, "scores": values})
     return values

@@ -166,7 +166,7 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
         tail = r.get("tail", [])
-        mean = (f"{sum(c[k] for c in tail) / len(tail):.4f} ({len(tail)})" if tail else "–")
+        mean = f"{noise.run_value(r, primary):.4f} ({len(tail)})" if tail else "–"
         lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
                      f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {mean} | "
                      f"{cell(r, FALLS)} | {cell(r, k)} |")

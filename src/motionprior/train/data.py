@@ -18,11 +18,16 @@ def is_manifest(motion: str) -> bool:
     return motion.endswith((".yaml", ".yml"))
 
 
+def is_collection(motion: str) -> bool:
+    """A dataset manifest or a built dataset: several clips, checked when built."""
+    return is_manifest(motion) or (motion.endswith(".npz") and is_dataset(motion))
+
+
 def build_library(motion: str, ground: str = "none") -> MotionLibrary:
     """A clip name/file, or the train split of a built dataset or of a dataset manifest (the
     one manifest format, `datasets/manifest.py`; a clip it cannot read is an error).
     `ground` ('clip' or 'frame') grounds a single clip file (`health.ground`)."""
-    if is_manifest(motion) or (motion.endswith(".npz") and is_dataset(motion)):
+    if is_collection(motion):
         data: Dataset = build_manifest(motion) if is_manifest(motion) else load_dataset(motion)
         clips, weights = data.select("train")
         if not clips:
@@ -52,8 +57,7 @@ def is_builtin(motion: str) -> bool:
 def capture_warnings(motion: str, library: MotionLibrary) -> list[str]:
     """`motion info`'s health findings for a clip file of the user's (none for built-in clips,
     datasets and manifests, which are checked when built): printed when training starts."""
-    if is_builtin(motion) or is_manifest(motion) or motion.endswith(".npz") and \
-            is_dataset(motion):
+    if is_builtin(motion) or is_collection(motion):
         return []
     m = library.motions[0]
     return [f"{motion}: {f}" for f in health.findings(health.inspect(m), m.fps)]

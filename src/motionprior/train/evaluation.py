@@ -71,13 +71,8 @@ def evaluate_checkpoint(target: Path, episodes: int, seconds: float,
               "wall_clock_s": float(state.get("elapsed") or float("nan")), **result,
               "provenance": state.get("provenance")}
     path = out or ckpt.with_name(ckpt.stem + "_eval.json")
-    write_json(path, result)
+    jsonio.write(path, result)
     return result, path
-
-
-def write_json(path: Path, data) -> None:
-    """Atomic strict JSON (`jsonio.write`)."""
-    jsonio.write(path, data)
 
 
 def checkpoint_playback(target: Path, episodes: int, seconds: float, references: tuple[str, ...],

@@ -8,9 +8,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from motionprior import jsonio
 from motionprior.eval.policy_eval import walking_view
-from motionprior.train.evaluation import EVAL_SEED, evaluate_checkpoint, write_json
-from motionprior.train.run import final_policies
+from motionprior.train.evaluation import EVAL_SEED, evaluate_checkpoint
+from motionprior.train.run import FINAL, final_policies
 
 EVAL = "eval.json"
 """The final policy's evaluation (seed EVAL_SEED), turning and walking."""
@@ -38,11 +39,11 @@ def evaluate_run(run: Path, policy: Path, episodes: int, seconds: float,
         tail = []
         for path in kept[:-1]:  # the last one is the final policy, evaluated above
             ev, _ = evaluate_checkpoint(path, episodes, seconds, references,
-                                        run / "final" / f"{path.stem}_eval.json",
+                                        run / FINAL / f"{path.stem}_eval.json",
                                         motion_override, turning=False)
             tail.append({"samples": ev["samples"], **_numbers(ev)})
         tail.append({"samples": result["samples"], **_numbers(result)})
-        write_json(run / TAIL_EVAL, {"eval_seed": EVAL_SEED, "checkpoints": tail})
+        jsonio.write(run / TAIL_EVAL, {"eval_seed": EVAL_SEED, "checkpoints": tail})
     return result
 
 
