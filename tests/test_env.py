@@ -274,18 +274,30 @@ def test_bench_env_prints_the_table(capsys):
         assert verdict == ("ok" if f / p >= 0.8 else "below")
 
 
-def test_bench_train_reports_both_rates(capsys):
+def test_bench_train_reports_both_rates_and_the_profile(capsys):
     from motionprior.cli.main import main
 
     threads = torch.get_num_threads()
-    assert main(["bench", "train", "--num-envs", "8", "--num-steps", "4", "--iterations", "1",
-                 "--nthread", "1", "--torch-threads", "1"]) == 0
+    assert main(["bench", "train", "--preset", "walk-heading-hierarchical", "--num-envs", "8",
+                 "--num-steps", "4", "--iterations", "2", "--nthread", "1",
+                 "--torch-threads", "1", "--profile"]) == 0
     out = capsys.readouterr().out
     rates = {line.split()[0]: float(line.split()[-2].replace(",", ""))
              for line in out.splitlines() if line.strip().endswith("samples/s")}
     assert set(rates) == {"training", "physics"} and all(v > 0 for v in rates.values())
-    assert "ratio" in out and "time shares" in out
+    assert "ratio" in out and "time shares" in out and "task=heading" in out
+    # the profile: every stage, the evaluation spread over eval_every, shares summing to 1
+    rows = [line.split() for line in out.splitlines()
+            if line.strip().endswith("%") and line.startswith("  ") and "shares" not in line]
+    names = [" ".join(r[:-2]) for r in rows]
+    assert "PPO update" in names and "physics (simulator step)" in names
+    assert any(n.startswith("periodic evaluation (1 per 50") for n in names)
+    shares = [float(r[-1].rstrip("%")) for r in rows[:-1]]
+    assert sum(shares) == pytest.approx(100, abs=0.6) and all(x > 0 for x in shares)
+    ms = [float(r[-2]) for r in rows]
+    assert sum(ms[:-1]) == pytest.approx(ms[-1], abs=0.2 * len(ms))
     assert torch.get_num_threads() == threads  # the bench leaves the process as it was
+    assert main(["bench", "train", "--preset", "nope"]) == 2
 
 
 def test_bench_physics_only_replays_the_env_targets():

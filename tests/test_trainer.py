@@ -461,11 +461,63 @@ def test_a_config_of_a_newer_schema_is_refused_in_one_line(tmp_path: Path) -> No
     from motionprior.train.config import config_to_yaml
 
     text = config_to_yaml(preset_config("walk"))
-    assert "schema: 1" in text
+    assert "schema: 2" in text
     path = tmp_path / "new.yaml"
-    path.write_text(text.replace("schema: 1", "schema: 2"))
+    path.write_text(text.replace("schema: 2", "schema: 3"))
     p = _run(["train", "--config", str(path), "--out", str(tmp_path / "run")], tmp_path)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1
-    assert str(path) in p.stderr and "config schema 2 is not one this motionprior reads" in \
+    assert str(path) in p.stderr and "config schema 3 is not one this motionprior reads" in \
         p.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_policy_ema_is_the_deployed_policy_everywhere(walk_library, tmp_path: Path) -> None:
+    from motionprior.train.checkpoint import policy_from_checkpoint
+    from motionprior.train.run import final_policies, run_training
+
+    decay = 0.5
+    cfg = replace(_small(preset_config("walk")), policy_ema=decay)
+    trainer = Trainer(cfg, walk_library)
+    trained = []
+    for _ in range(3):
+        trainer.iterate()
+        trained.append([p.detach().clone() for p in trainer.ppo.policy.parameters()])
+    # the average of the three updates' weights: w1, then w <- decay w + (1 - decay) w_k
+    for k, p in enumerate(trainer.deployed_policy.parameters()):
+        want = decay * (decay * trained[0][k] + (1 - decay) * trained[1][k]) + \
+            (1 - decay) * trained[2][k]
+        torch.testing.assert_close(p, want)
+        assert not torch.equal(p, trained[2][k]) or trained[1][k].equal(trained[2][k])
+    # the normaliser's statistics are averaged alongside
+    assert not torch.equal(trainer.deployed_policy.obs_norm.mean, trainer.ppo.policy.obs_norm.mean)
+
+    # a run: final slim policies, policy.pt and evaluation all hold the average
+    run = tmp_path / "run"
+    cfg = replace(cfg, max_samples=256, eval_every=2, eval_episodes=1, eval_seconds=0.5,
+                  final_checkpoints=2, final_span=0.5)
+    assert run_training(cfg, run, progress=False) == 0
+    last = load_checkpoint(run / "last.pt")
+    ema = last["trainer"]["ema"]["policy"]
+    final = load_checkpoint(final_policies(run)[-1])["trainer"]["ppo"]["policy"]
+    assert all(torch.equal(ema[k], final[k]) for k in ema)
+    assert any(not torch.equal(ema[k], last["trainer"]["ppo"]["policy"][k]) for k in ema)
+    loaded = policy_from_checkpoint(cfg, last)
+    assert all(torch.equal(v, ema[k]) for k, v in loaded.state_dict().items())
+    rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    scored = [r for r in rows if "eval/dtw_pose_error_m" in r]
+    assert scored and all("eval_trained/dtw_pose_error_m" in r for r in scored)
+
+
+def test_a_schema_1_config_keeps_the_values_it_was_trained_with() -> None:
+    from motionprior.train.config import SCHEMA_1_VALUES, config_from_yaml, config_to_yaml
+
+    text = config_to_yaml(replace(preset_config("walk"), policy_ema=0.9))
+    new = config_from_yaml(text)
+    assert new.policy_ema == 0.9 and new.schema == 2
+    lines = [x for x in text.splitlines()
+             if not x.startswith(("schema:", *(f"{k}:" for k in SCHEMA_1_VALUES)))]
+    old = config_from_yaml("\n".join(lines))  # as written before schema 2: no such keys
+    assert old.schema == 1 and old.policy_ema == SCHEMA_1_VALUES["policy_ema"] == 0.0
+    # a schema-2 config without the key takes the current default
+    assert config_from_yaml("\n".join(lines + ["schema: 2"])).policy_ema == \
+        TrainConfig().policy_ema

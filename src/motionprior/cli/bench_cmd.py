@@ -16,7 +16,7 @@ import os
 import statistics
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -60,23 +60,23 @@ class EnvBench:
 class TrainBench:
     """End-to-end training samples/s vs physics-only samples/s of the same configuration."""
 
-    num_envs: int = 512
-    """Parallel worlds."""
-    num_steps: int = 16
-    """Rollout steps per world per iteration."""
-    iterations: int = 3
-    """Timed iterations, after one untimed warm-up iteration."""
+    preset: str = "walk"
+    """Training preset whose configuration is measured (`motionprior train --preset`)."""
+    num_envs: int = 0
+    """Parallel worlds (0: the preset's)."""
+    num_steps: int = 0
+    """Rollout steps per world per iteration (0: the preset's)."""
+    iterations: int = 6
+    """Timed iterations, after two untimed warm-up iterations. Each is followed by a replay of
+    its own physics, so both rates see the same background load; medians are reported."""
     nthread: int = 0
     """Simulation threads (0: all usable cores)."""
     torch_threads: int = 0
     """Torch intra-op threads (0: torch's default)."""
-    motion: str = "walk"
-    """Training clip (built-in name, file or YAML manifest)."""
-    reward: Literal["amp", "tracking"] = "amp"
-    """Style source, as `motionprior train --reward`."""
-    variant: Literal["amp", "hierarchical"] = "amp"
-    """Discriminators, as `motionprior train --variant`."""
-    target: float = 0.5
+    profile: bool = False
+    """Also print each stage's time per iteration and share, with one periodic evaluation
+    timed and spread over the preset's `eval_every` iterations."""
+    target: float = 0.7
     """Ratio training / physics-only that counts as met."""
     device: str = "cpu"
     """Torch device of the learner ('cuda' on a GPU machine)."""
@@ -187,59 +187,107 @@ def bench_env(args: EnvBench) -> int:
     return 0
 
 
+def _bench_config(args: TrainBench):
+    from motionprior.train.presets import preset_config
+
+    cfg = preset_config(args.preset)
+    env = replace(cfg.env, num_envs=args.num_envs or cfg.env.num_envs, nthread=args.nthread,
+                  backend=args.backend)
+    return replace(cfg, num_steps=args.num_steps or cfg.num_steps,
+                   torch_threads=args.torch_threads, device=args.device, env=env)
+
+
+STAGE_NAMES = {"physics": "physics (simulator step)",
+               "env": "observations, features, resets",
+               "inference": "policy inference", "windows": "discriminator windows",
+               "rewards": "style scoring, reward mix, returns", "ppo": "PPO update",
+               "disc": "discriminator update"}
+
+
 def bench_train(args: TrainBench) -> int:
     from motionprior.nn import distributed
-    from motionprior.train.config import TrainConfig
-    from motionprior.train.data import build_library
+    from motionprior.train.data import run_library
+    from motionprior.train.evaluation import evaluate_trainer
     from motionprior.train.trainer import Trainer
 
     if args.nproc:
         return _bench_ranks(args)
     distributed.init_from_env("cpu")
     world, lead = distributed.world_size(), distributed.rank() == 0
-    cfg = TrainConfig(motion=args.motion, reward=args.reward, variant=args.variant,
-                      num_steps=args.num_steps, torch_threads=args.torch_threads,
-                      eval_every=0, device=args.device,
-                      env=EnvConfig(num_envs=args.num_envs, nthread=args.nthread,
-                                    backend=args.backend))
-    trainer = Trainer(cfg, build_library(args.motion))
+    try:
+        cfg = _bench_config(args)
+    except ValueError as e:
+        print(f"motionprior bench: {e}", file=sys.stderr)
+        return 2
+    trainer = Trainer(cfg, run_library(cfg))
     if lead:
         print(_header(trainer.env.cfg.nthread))
-    trainer.iterate()  # warm-up: allocations, first discriminator batches
+    for _ in range(2):  # warm-up: allocations, first discriminator batches, replay filling
+        trainer.iterate()
     start = dict(trainer.timing)
-    with RecordedTargets(trainer.env.backend) as rec:
-        tic = time.perf_counter()
-        for _ in range(args.iterations):
+    n = cfg.num_steps * trainer.env.num_envs
+    train_sps, phys_sps, walls = [], [], []
+    for _ in range(args.iterations):
+        with RecordedTargets(trainer.env.backend) as rec:
+            tic = time.perf_counter()
             trainer.iterate()
-        wall = time.perf_counter() - tic
-    samples = args.iterations * args.num_steps * args.num_envs
-    # all ranks together: their samples over the ranks' mean time (the collectives in every
-    # update keep them within one iteration of each other); their replays run side by side
-    # (the all-reduce before them lines them up)
-    wall = float(distributed.all_sum(torch.tensor(wall)).item()) / world
-    train_sps = world * samples / wall
-    distributed.all_sum(torch.zeros(1))
-    phys_sps = float(distributed.all_sum(torch.tensor(rec.replay_sps())).item())
-    spent = {k: trainer.timing[k] - start[k] for k in trainer.timing}
-    ratio = train_sps / phys_sps
+            wall = time.perf_counter() - tic
+        # all ranks together: their samples over the ranks' mean time (the collectives in
+        # every update keep them within one iteration of each other); their replays run side
+        # by side (the all-reduce before them lines them up)
+        wall = float(distributed.all_sum(torch.tensor(wall)).item()) / world
+        distributed.all_sum(torch.zeros(1))
+        rows = rec.backend.get_rows()
+        phys_sps.append(float(distributed.all_sum(torch.tensor(rec.replay_sps())).item()))
+        rec.backend.set_rows(rows)  # training goes on from where it was
+        train_sps.append(world * n / wall)
+        walls.append(wall)
+    spent = {k: (trainer.timing[k] - start[k]) / args.iterations for k in trainer.timing}
+    ratios = [t / p for t, p in zip(train_sps, phys_sps, strict=True)]
+    ratio = statistics.median(ratios)
+    eval_s = 0.0
+    if args.profile and lead and cfg.eval_every:
+        tic = time.perf_counter()
+        evaluate_trainer(trainer)
+        eval_s = time.perf_counter() - tic
     if not lead:
         return 0
-    print(f"N={args.num_envs} x {args.num_steps} steps x {args.iterations} iterations, "
-          f"reward={args.reward}, variant={args.variant}")
+    print(f"preset {args.preset}: N={trainer.env.num_envs} x {cfg.num_steps} steps, "
+          f"{args.iterations} timed iterations (medians), reward={cfg.reward}, "
+          f"variant={cfg.variant}, task={cfg.env.task.name}")
     print(f"  ranks                  {world:>10}  ({trainer.env.cfg.nthread} simulation "
           "thread(s) each; samples/s below are of all ranks)")
-    print(f"  training (end to end)  {train_sps:>10,.0f} samples/s")
-    print(f"  physics only           {phys_sps:>10,.0f} samples/s")
-    print(f"  ratio                  {ratio:>10.2f}  (target {args.target}: "
-          f"{_verdict(ratio, args.target)})")
-    print("  time shares: " + ", ".join(f"{k} {v / wall:.0%}" for k, v in spent.items()))
+    print(f"  training (end to end)  {statistics.median(train_sps):>10,.0f} samples/s")
+    print(f"  physics only           {statistics.median(phys_sps):>10,.0f} samples/s")
+    print(f"  ratio                  {ratio:>10.2f}  (per iteration {min(ratios):.2f}-"
+          f"{max(ratios):.2f}; target {args.target}: {_verdict(ratio, args.target)})")
+    total = sum(spent.values())
+    print("  time shares: " + ", ".join(f"{k} {v / total:.0%}" for k, v in spent.items()))
+    if args.profile:
+        print(_profile_table(spent, eval_s, cfg.eval_every))
     if trainer.inputs:
-        print(_feature_saving(trainer, spent["features"] / args.iterations))
+        print(_feature_saving(trainer, spent["windows"]))
     if args.json_out:
-        args.json_out.write_text(jsonio.dumps({"ranks": world, "nthread": trainer.env.cfg.nthread,
-                                             "training_sps": train_sps,
-                                             "physics_sps": phys_sps}))
+        args.json_out.write_text(jsonio.dumps({
+            "ranks": world, "nthread": trainer.env.cfg.nthread, "preset": args.preset,
+            "training_sps": statistics.median(train_sps),
+            "physics_sps": statistics.median(phys_sps), "ratio": ratio,
+            "stages_s": spent, "evaluation_s": eval_s, "eval_every": cfg.eval_every}))
     return 0
+
+
+def _profile_table(spent: dict[str, float], eval_s: float, eval_every: int) -> str:
+    """Per stage: ms per iteration and share of an iteration, the periodic evaluation spread
+    over the iterations between evaluations."""
+    rows = dict(spent)
+    if eval_every and eval_s:
+        rows["evaluation"] = eval_s / eval_every
+    total = sum(rows.values())
+    names = {**STAGE_NAMES, "evaluation": f"periodic evaluation (1 per {eval_every} it.)"}
+    lines = [f"  {'stage':<40} {'ms/iteration':>12} {'share':>6}"]
+    lines += [f"  {names[k]:<40} {1000 * v:>12.1f} {v / total:>6.1%}" for k, v in rows.items()]
+    lines.append(f"  {'total':<40} {1000 * total:>12.1f} {1:>6.0%}")
+    return "\n".join(lines)
 
 
 def _feature_saving(trainer, per_iteration_s: float) -> str:
@@ -275,7 +323,7 @@ def _bench_ranks(args: TrainBench) -> int:
             return 2
         flags = []
         for f in fields(args):
-            if f.name not in ("nproc", "nthread", "torch_threads", "json_out"):
+            if f.name not in ("nproc", "nthread", "torch_threads", "json_out", "profile"):
                 flags += [f"--{f.name.replace('_', '-')}", str(getattr(args, f.name))]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "rates.json"
@@ -295,7 +343,7 @@ def _bench_ranks(args: TrainBench) -> int:
     print(f"{cores} usable cores, one torch thread per rank; load average {load:.2f} (other "
           "processes on these cores lower every column)")
     print(f"N={args.num_envs} worlds per rank x {args.num_steps} steps x {args.iterations} "
-          f"iterations, reward={args.reward}, variant={args.variant}; gloo")
+          f"iterations, preset {args.preset}; gloo")
     print(f"{'ranks':>6} {'threads/rank':>13} {'training/s':>11} {'physics-only/s':>15} "
           f"{'ratio':>6} {'vs 1 rank':>10}")
     for ranks, threads, train, phys in rows:

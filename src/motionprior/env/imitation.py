@@ -3,6 +3,7 @@ AMP observes them. Torch tensors in and out; simulation behind the `Backend` bou
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -113,6 +114,7 @@ class ImitationEnv:
                         + (self.tracking.obs_dim if self.tracking else 0))
         self.num_actions = humanoid28.NUM_DOF
         self.bad_state_count = 0
+        self.physics_s = 0.0  # seconds spent inside the simulator's step (profiling)
         self._default_qpos = self.model.qpos0.copy()
 
     # ----- state -----------------------------------------------------------------------
@@ -215,7 +217,10 @@ class ImitationEnv:
         pre-reset observation (`final_obs`), the discriminator window ending at the new state
         (`window`, (N, history, layout.dim)), `valid` (False for worlds with a bad state), the
         tracking reward where enabled, and `bad_states` (count this step)."""
-        self.backend.step(self.targets(actions))
+        targets = self.targets(actions)
+        tic = time.perf_counter()
+        self.backend.step(targets)
+        self.physics_s += time.perf_counter() - tic
         self.task.step(self.generator)
         self.steps += 1
         raw = self.backend.state()

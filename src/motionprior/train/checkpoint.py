@@ -107,10 +107,18 @@ def load_policy(target: Path) -> tuple[TrainConfig, dict, Path]:
     return checkpoint_config(state, path), state, path
 
 
+def deployed_weights(state: dict) -> dict:
+    """The policy weights a checkpoint deploys: the moving average of the weights when its
+    run kept one (`TrainConfig.policy_ema`), else the trained weights (a slim policy holds
+    only these, as its `ppo.policy`)."""
+    t = state["trainer"]
+    return t["ema"]["policy"] if isinstance(t.get("ema"), dict) else t["ppo"]["policy"]
+
+
 def policy_shapes(state: dict, path: Path | str = "<checkpoint>") -> tuple[int, int]:
     """(observation width, action count) of a checkpoint's policy, read from its weights (the
     normaliser's mean and the log-std), so no env or training data is needed to rebuild it."""
-    weights = state["trainer"]["ppo"]["policy"]
+    weights = deployed_weights(state)
     sizes = []
     for key in ("obs_norm.mean", "log_std"):
         t = weights.get(key)
@@ -132,7 +140,7 @@ def policy_from_checkpoint(cfg: TrainConfig, state: dict, num_obs: int | None = 
         num_obs = shape[0] if num_obs is None else num_obs
         num_actions = shape[1] if num_actions is None else num_actions
     policy = build_policy(cfg.ppo, num_obs, num_actions, len(weighting_for(cfg).channel_weights))
-    weights = state["trainer"]["ppo"]["policy"]
+    weights = deployed_weights(state)
     _check_weights(path, weights, policy.state_dict())
     try:
         policy.load_state_dict(weights)
@@ -177,7 +185,7 @@ def slim_policy(state: dict) -> dict:
     return {"format": "motionprior-policy", "version": 1, "config": state["config"],
             "elapsed": state.get("elapsed"), "best": state.get("best"),
             "provenance": state.get("provenance"),
-            "trainer": {"ppo": {"policy": t["ppo"]["policy"]}, "samples": t["samples"],
+            "trainer": {"ppo": {"policy": deployed_weights(state)}, "samples": t["samples"],
                         "iteration": t["iteration"]}}
 
 

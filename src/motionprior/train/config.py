@@ -23,8 +23,12 @@ from motionprior.env.imitation import EnvConfig
 from motionprior.errors import InputFileError, closest
 from motionprior.rl.ppo import PPOConfig
 
-CONFIG_SCHEMA = 1
+CONFIG_SCHEMA = 2
 """The newest config schema this code reads (raise it, with a migration, when keys change)."""
+
+SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0}
+"""Schema 2's new keys at the values that reproduce a schema-1 run (its config lacks them);
+a schema-2 config that lacks one gets the current default."""
 
 
 class ConfigError(InputFileError):
@@ -83,14 +87,20 @@ class TrainConfig:
     """Torch intra-op threads (0: torch's default). Pass 1 when several runs share the cores:
     then torch's pool fights MuJoCo's threads (6x slower measured on 2 loaded cores); alone
     on 2 quiet cores the default was faster (10.1k vs 8.2k samples/s)."""
+    policy_ema: float = 0.0
+    """Decay per iteration of an exponential moving average of the policy's weights (and its
+    observation normaliser), the policy that periodic evaluations score and that final
+    checkpoints and policy.pt hold (0: none; the trained weights themselves). Training itself
+    is unchanged."""
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
     weighting: WeightingConfig = field(default_factory=WeightingConfig)
 
-    schema: int = 1
-    """Version of this config's keys (CONFIG_SCHEMA); a newer one is refused. Configs
-    written before the field existed are version 1."""
+    schema: int = CONFIG_SCHEMA
+    """Version of this config's keys (CONFIG_SCHEMA); a newer one is refused, an older one
+    read with its version's values for the keys it lacks. Configs written before the field
+    existed are version 1."""
 
     def __post_init__(self) -> None:
         if isinstance(self.schema, bool) or not 1 <= self.schema <= CONFIG_SCHEMA:
@@ -98,6 +108,8 @@ class TrainConfig:
                              f"(1 to {CONFIG_SCHEMA}); upgrade motionprior")
         if self.final_checkpoints < 0:
             raise ValueError(f"final_checkpoints must be >= 0, got {self.final_checkpoints}")
+        if not 0.0 <= self.policy_ema < 1.0:
+            raise ValueError(f"policy_ema must be in [0, 1), got {self.policy_ema}")
         if not 0.0 <= self.final_span < 1.0:
             raise ValueError(f"final_span must be in [0, 1), got {self.final_span}")
 
@@ -115,6 +127,8 @@ def config_from_yaml(text: str, source: str | Path = "<config>") -> TrainConfig:
     except (yaml.YAMLError, ValueError, RecursionError) as e:
         # ValueError: a malformed timestamp (seed: 2020-13-45); RecursionError: deep nesting
         raise ConfigError(source, f"invalid YAML ({e.__class__.__name__})") from None
+    if isinstance(data, dict) and data.get("schema", 1) == 1:  # written before schema 2
+        data = {**SCHEMA_1_VALUES, "schema": 1, **data}
     return from_dict(TrainConfig, data, source)
 
 

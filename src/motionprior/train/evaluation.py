@@ -20,9 +20,12 @@ EVAL_SEED = 1234
 """Default seed of `motionprior eval`; training's selection evaluations use `eval_seed` (100)."""
 
 
-def evaluate_trainer(trainer: Trainer) -> dict:
+def evaluate_trainer(trainer: Trainer, trained: bool = False) -> dict:
+    """The periodic evaluation of the deployed policy (`trained`: of the trained weights,
+    which differ from it when the run averages them)."""
     cfg = trainer.cfg
-    return evaluate(trainer.env.library, trainer.env.cfg, trainer.ppo.policy.act_inference,
+    policy = trainer.ppo.policy if trained else trainer.deployed_policy
+    return evaluate(trainer.env.library, trainer.env.cfg, policy.act_inference,
                     cfg.eval_episodes, cfg.eval_seconds, seed=cfg.eval_seed)
 
 

@@ -148,7 +148,7 @@ def _train(cfg: TrainConfig, out: Path, progress: bool, state: dict | None = Non
 
     def save_final() -> None:
         """A slim policy into FINAL (lead only), named by its sample count."""
-        policy = {"ppo": {"policy": trainer.ppo.policy.state_dict()},
+        policy = {"ppo": {"policy": trainer.deployed_policy.state_dict()},
                   "samples": trainer.samples, "iteration": trainer.iteration}
         save_checkpoint(out / FINAL / f"samples-{trainer.samples:012d}.pt", slim_policy(
             {"config": config_to_yaml(cfg), "trainer": policy, "best": best["score"],
@@ -212,6 +212,10 @@ def _loop(cfg: TrainConfig, trainer: Trainer, out: Path, progress: bool, save, e
                 if cfg.eval_every and it % cfg.eval_every == 0:
                     ev = evaluate_trainer(trainer)
                     m.update({f"eval/{k}": v for k, v in ev.items() if isinstance(v, float)})
+                    if trainer.ema is not None:  # the trained weights too, to compare with
+                        m.update({f"eval_trained/{k}": v for k, v in
+                                  evaluate_trainer(trainer, trained=True).items()
+                                  if isinstance(v, float)})
                     score = selection_score(ev)
                     if score < best["score"]:
                         best["score"] = score

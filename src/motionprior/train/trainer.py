@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import torch
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 
 from motionprior.amp.demo import data_windows
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp, rollout_inputs
@@ -45,6 +46,12 @@ def run_env_config(cfg: TrainConfig) -> EnvConfig:
     return replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
 
 
+STAGES = ("physics", "env", "inference", "windows", "rewards", "ppo", "disc")
+"""An iteration's stages, as `Trainer.timing` sums them: the simulator's C step; the rest of
+`env.step` (PD targets, observations, features, resets); policy inference (actions, values);
+discriminator windows (each state's features, built into inputs once per rollout); style
+scoring, reward mixing and returns; the PPO update; the discriminator update."""
+
 RANK_SEED_STRIDE = 10_000
 """Rank r's worlds, action noise and data batches are seeded from seed + r * this (rank 0
 keeps the single-process seeds); the networks start from `seed` on every rank."""
@@ -77,6 +84,10 @@ class Trainer:
             StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
             for s in self.inputs]) if self.inputs else None
         distributed.broadcast_module(self.ppo.policy)
+        # the evaluated and exported policy: an average of the weights over recent updates
+        self.ema = (AveragedModel(self.ppo.policy, use_buffers=True,
+                                  multi_avg_fn=get_ema_multi_avg_fn(cfg.policy_ema))
+                    if cfg.policy_ema else None)
         for term in self.prior.terms if self.prior is not None else []:
             distributed.broadcast_module(term.disc)
         n, t = env_cfg.num_envs, cfg.num_steps
@@ -94,7 +105,7 @@ class Trainer:
         self.iteration = 0
         self.samples = 0
         self.obs = self.env.reset()
-        self.timing = {"physics": 0.0, "inference": 0.0, "features": 0.0, "update": 0.0}
+        self.timing = dict.fromkeys(STAGES, 0.0)  # seconds per stage, summed over iterations
         self._episode_len: list[float] = []
         self._ep_steps = torch.zeros(n, device=dev)
 
@@ -102,7 +113,8 @@ class Trainer:
     def iterate(self) -> dict[str, float]:
         cfg, env, ppo = self.cfg, self.env, self.ppo
         tic = time.perf_counter
-        phys = infer = feat = 0.0
+        spent = dict.fromkeys(STAGES, 0.0)
+        physics0 = env.physics_s
         finished: list[torch.Tensor] = []
         bases = [env.history.clone()]  # where this rollout's episodes begin: rows 0..N-1
         row, begin = torch.arange(env.num_envs), torch.zeros(env.num_envs, dtype=torch.long)
@@ -125,7 +137,6 @@ class Trainer:
                 begin[ids] = step + 1
                 bases.append(env.history[done].clone())
             t4 = tic()
-            feat += t4 - t3
             self._valid[step] = info["valid"]
             self._task_r[step] = task_r
             if "tracking_reward" in info:
@@ -135,42 +146,49 @@ class Trainer:
                 finished.append(self._ep_steps[done].clone())
                 self._ep_steps[done] = 0
             self.obs = obs
-            phys += t2 - t1
-            infer += (t1 - t0) + (t3 - t2) + (tic() - t4)
+            spent["env"] += t2 - t1
+            spent["windows"] += t4 - t3
+            spent["inference"] += (t1 - t0) + (t3 - t2) + (tic() - t4)
+        spent["physics"] = env.physics_s - physics0  # inside env.step: moved out of "env"
+        spent["env"] -= spent["physics"]
         # the policy's discriminator inputs: scored here, stored in the replay buffers (valid
         # windows only) after the PPO update
-        t5 = tic()
+        t0 = tic()
         base = torch.cat(bases)
         self._inputs = [rollout_inputs(s, base, self._base_row, self._start, self._states)
                         for s in self.inputs]
         policy_inputs = [x.flatten(0, 1) for x in self._inputs]
-        t3 = tic()
-        feat += t3 - t5
+        t1 = tic()
         metrics = self._rewards(policy_inputs)
         ppo.compute_returns(self.obs)
+        t2 = tic()
         metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
+        if self.ema is not None:
+            self.ema.update_parameters(ppo.policy)
+        t3 = tic()
         if self.prior is not None:
             valid = self._valid.flatten()
             self.prior.observe_policy([x[valid] for x in policy_inputs])
             metrics.update({f"disc/{k}": v for k, v in self.prior.update(
                 self._data_inputs, cfg.disc.steps_per_iter, self.generator).items()})
-        upd = tic() - t3
+        t4 = tic()
+        spent["windows"] += t1 - t0
+        spent["rewards"] += t2 - t1
+        spent["ppo"] += t3 - t2
+        spent["disc"] += t4 - t3
         self.iteration += 1
         self.samples += cfg.num_steps * env.num_envs * self.world  # all ranks' samples
-        for k, v in (("physics", phys), ("inference", infer), ("features", feat),
-                     ("update", upd)):
+        for k, v in spent.items():
             self.timing[k] += v
         if finished:
             self._episode_len = torch.cat(finished).tolist()[-200:]
         n = cfg.num_steps * env.num_envs
+        total = sum(spent.values())
         metrics.update({
             "iteration": self.iteration, "samples": self.samples,
             "episode_length": float(np.mean(self._episode_len)) if self._episode_len else 0.0,
-            "sps/total": n / (phys + infer + upd), "sps/physics": n / max(phys, 1e-9),
-            "sps/inference": n / max(infer, 1e-9), "sps/update": n / max(upd, 1e-9),
-            "time/physics_frac": phys / (phys + infer + upd),
-            "time/inference_frac": infer / (phys + infer + upd),
-            "time/update_frac": upd / (phys + infer + upd),
+            "sps/total": n / total, "sps/physics": n / max(spent["physics"], 1e-9),
+            **{f"time/{k}_frac": v / total for k, v in spent.items()},
             "bad_states": env.bad_state_count,
         })
         return metrics
@@ -206,9 +224,18 @@ class Trainer:
         out.update({f"weighting/{k}": v for k, v in self.weighting.metrics().items()})
         return out
 
+    @property
+    def deployed_policy(self) -> torch.nn.Module:
+        """The policy evaluations score and exports hold: the weights' moving average when
+        the config keeps one, else the trained weights."""
+        return self.ema.module if self.ema is not None else self.ppo.policy
+
     # ----- state -------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        return {
+        ema = ({"ema": {"policy": self.ema.module.state_dict(),
+                        "n_averaged": self.ema.n_averaged.clone()}}
+               if self.ema is not None else {})
+        return {**ema,
             "iteration": self.iteration, "samples": self.samples,
             "ppo": self.ppo.state_dict(),
             "prior": self.prior.state_dict() if self.prior is not None else {},
@@ -225,6 +252,9 @@ class Trainer:
         if self.prior is not None:
             self.prior.load_state_dict(state["prior"])
         self.weighting.load_state_dict(state["weighting"])
+        if self.ema is not None:
+            self.ema.module.load_state_dict(state["ema"]["policy"])
+            self.ema.n_averaged.copy_(state["ema"]["n_averaged"])
         self.env.load_state_dict(state["env"])
         self.generator.set_state(state["generator"])
         self.obs = state["obs"]
