@@ -24,6 +24,7 @@ import torch
 import tyro
 
 from motionprior import jsonio
+from motionprior.cli.bench_physics import PhysicsBench, bench_physics
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import TaskConfig
 
@@ -353,9 +354,11 @@ def _bench_ranks(args: TrainBench) -> int:
 
 
 def main(argv: list[str]) -> int:
-    """Benchmarks: `env` (env.step vs bare physics) and `train` (training vs bare physics)."""
+    """Benchmarks: `env` (env.step vs bare physics), `train` (training vs bare physics) and
+    `physics` (solver settings: speed against accuracy)."""
     args = tyro.extras.subcommand_cli_from_dict(
-        {"env": EnvBench, "train": TrainBench}, prog="motionprior bench", args=argv,
+        {"env": EnvBench, "train": TrainBench, "physics": PhysicsBench},
+        prog="motionprior bench", args=argv,
         description=inspect.cleandoc(main.__doc__ or ""))
     threads = torch.get_num_threads()  # the benches set it; callers in-process keep theirs
     try:
@@ -365,6 +368,8 @@ def main(argv: list[str]) -> int:
             return bench_env(args)
         if isinstance(args, TrainBench):
             return bench_train(args)  # the Trainer applies --torch-threads
+        if isinstance(args, PhysicsBench):
+            return bench_physics(args)
     finally:
         torch.set_num_threads(threads)
     print(f"motionprior bench: unknown benchmark {args!r}", file=sys.stderr)

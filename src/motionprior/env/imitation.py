@@ -27,6 +27,7 @@ from motionprior.sim.kinematics import (
     split_qpos,
     split_qvel,
 )
+from motionprior.sim.solver import SolverConfig, build_model
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,8 @@ class EnvConfig:
     """Reference resets start at the clip's beginning instead of a random time (evaluation)."""
     max_qvel: float = 1000.0
     """A world with |qvel| above this (or NaN/inf state) is counted as bad and reset."""
+    solver: SolverConfig = field(default_factory=SolverConfig)
+    """MuJoCo's constraint-solver settings (`motionprior bench physics` measures them)."""
     task: TaskConfig = field(default_factory=TaskConfig)
     """Task supplying r_G and its observation."""
 
@@ -89,7 +92,7 @@ class ImitationEnv:
         if abs(substeps * cfg.policy_hz - cfg.physics_hz) > 1e-6:
             raise ValueError("physics_hz must be a multiple of policy_hz")
         self.dt = 1.0 / cfg.policy_hz
-        self.model = humanoid28.build_model(1.0 / cfg.physics_hz)
+        self.model = build_model(1.0 / cfg.physics_hz, cfg.solver)
         self.backend = backend or make_backend(cfg.backend, self.model, cfg.num_envs, substeps,
                                                cfg.nthread or usable_cores())
         self.generator = torch.Generator().manual_seed(seed)
@@ -118,10 +121,12 @@ class ImitationEnv:
         self._default_qpos = self.model.qpos0.copy()
 
     # ----- state -----------------------------------------------------------------------
-    def sim_state(self) -> F.KinState:
+    def sim_state(self, ids: np.ndarray | None = None) -> F.KinState:
+        """The worlds' states (`ids`: those worlds' only, in that order)."""
         s = self.backend.state()
         def t(x: np.ndarray) -> torch.Tensor:
-            return torch.from_numpy(x.astype(np.float32)).to(self.device)
+            return torch.from_numpy((x if ids is None else x[ids]).astype(np.float32)
+                                    ).to(self.device)
 
         root_pos, quat, joint_pos = (t(x) for x in split_qpos(s.qpos))
         lin_vel, local_ang_vel, joint_vel = (t(x) for x in split_qvel(s.qvel))
@@ -169,9 +174,9 @@ class ImitationEnv:
         self.backend.set_state(ids, qpos, qvel)
         tid = torch.as_tensor(ids)
         self.steps[tid] = 0
-        state = self.sim_state()
+        state = self.sim_state(ids)
         self.task.reset(tid.to(self.device), state.root_quat, g)
-        now = self.layout.pack(state)[tid]
+        now = self.layout.pack(state)
         hist = now[:, None, :].repeat(1, self.cfg.history, 1)
         if rsi.any() and self.cfg.history > 1:
             # reference worlds get the reference's past as their history window

@@ -93,8 +93,10 @@ class HeadingTask:
 
     def reset(self, ids: torch.Tensor, root_quat: torch.Tensor,
               generator: torch.Generator) -> None:
+        """New targets for worlds `ids`, whose root orientations are `root_quat` (one row per
+        id)."""
         if len(ids):
-            self._draw(ids, R.heading(root_quat[ids]), generator)
+            self._draw(ids, R.heading(root_quat), generator)
 
     def step(self, generator: torch.Generator) -> None:
         flip = torch.rand(self.num_envs, generator=generator, device=self.device)

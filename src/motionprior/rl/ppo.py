@@ -222,13 +222,13 @@ class PPO:
         rewards = None if rewards is None else self._tensor(rewards)
         terminated = self._tensor(terminated, torch.bool).reshape(-1)
         truncated = self._tensor(truncated, torch.bool).reshape(-1)
-        if final_obs is None:
-            bootstrap = torch.zeros_like(terminated, dtype=torch.float32)
-        else:
-            final_values = self.policy.value(self._tensor(final_obs))
-            # where(), not a product: garbage rows of final_obs could give non-finite values.
-            time_out = truncated & ~terminated
-            bootstrap = torch.where(time_out[:, None], self.cfg.gamma * final_values, 0.0)
+        bootstrap = torch.zeros(len(terminated), len(self.channel_weights), device=self.device)
+        time_out = truncated & ~terminated
+        if final_obs is not None and bool(time_out.any()):
+            # the critic sees the time-outs' rows only: other rows of final_obs may hold
+            # anything (a non-finite value must not reach the storage), and are not needed
+            ids = torch.nonzero(time_out).flatten()
+            bootstrap[ids] = self.cfg.gamma * self.policy.value(self._tensor(final_obs)[ids])
         dones = (terminated | truncated).float()
         self.storage.add(obs, actions, log_probs, values, mus, rewards, bootstrap, dones)
         self._pending = None

@@ -31,6 +31,8 @@ class SolverConfig:
     """Relative improvement below which the solver stops early (`opt.tolerance`)."""
     cone: Literal["pyramidal", "elliptic"] = "pyramidal"
     """Friction cone model."""
+    solver: Literal["newton", "cg", "pgs"] = "newton"
+    """Constraint solver (`opt.solver`)."""
 
     def __post_init__(self) -> None:
         if self.iterations < 1 or self.ls_iterations < 1:
@@ -40,6 +42,8 @@ class SolverConfig:
 
 
 _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+_SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "cg": mujoco.mjtSolver.mjSOL_CG,
+            "pgs": mujoco.mjtSolver.mjSOL_PGS}
 
 
 def build_model(timestep: float, solver: SolverConfig) -> mujoco.MjModel:
@@ -49,6 +53,7 @@ def build_model(timestep: float, solver: SolverConfig) -> mujoco.MjModel:
     model.opt.ls_iterations = solver.ls_iterations
     model.opt.tolerance = solver.tolerance
     model.opt.cone = _CONES[solver.cone]
+    model.opt.solver = _SOLVERS[solver.solver]
     return model
 
 
