@@ -346,3 +346,44 @@ def test_walking_command_keeps_the_initial_facing_and_one_speed():
     turning = HeadingTask(TaskConfig(name="heading"), 3, torch.device("cpu"))
     turning.reset(torch.arange(3), quat, g)
     assert not torch.allclose(turning.angle, R.heading(quat))
+
+
+def test_solver_settings_reach_the_model_and_playbacks_tell_them_apart():
+    import mujoco
+
+    from motionprior.sim.solver import SolverConfig, build_model, compare, pd_playback
+
+    walk = with_kinematics(load_motion("walk"))
+    today = build_model(1 / 120, SolverConfig())
+    assert (today.opt.iterations, today.opt.ls_iterations, today.opt.tolerance) == (20, 10, 1e-8)
+    pgs = build_model(1 / 120, SolverConfig(solver="pgs", cone="elliptic", iterations=7))
+    assert pgs.opt.solver == mujoco.mjtSolver.mjSOL_PGS and pgs.opt.iterations == 7
+    assert pgs.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    env = ImitationEnv(EnvConfig(num_envs=2, nthread=1, solver=SolverConfig(iterations=3)),
+                       MotionLibrary([walk]))
+    assert env.model.opt.iterations == 3
+    a = pd_playback(today, walk, 4, 0.5, 30.0)
+    assert a.body_pos.shape == (15, 4, 15, 3) and a.foot_contact.any()  # the feet do land
+    same = compare(a, pd_playback(build_model(1 / 120, SolverConfig()), walk, 4, 0.5, 30.0))
+    assert same == {"mean_body_m": 0.0, "max_body_m": 0.0, "contact_mismatch": 0.0}
+    other = compare(a, pd_playback(pgs, walk, 4, 0.5, 30.0))
+    assert other["mean_body_m"] > 1e-6
+    with pytest.raises(ValueError, match="iterations"):
+        SolverConfig(iterations=0)
+
+
+def test_bench_physics_prints_every_candidate_against_today(capsys):
+    from motionprior.cli.bench_physics import CANDIDATES
+    from motionprior.cli.main import main
+
+    assert main(["bench", "physics", "--clips", "walk", "--starts", "4", "--seconds", "1",
+                 "--num-envs", "4", "--steps", "2", "--rounds", "1", "--nthread", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = {name: line[len(name):].split() for name, _ in CANDIDATES
+            for line in out if line.startswith(name)}
+    assert list(rows) == [name for name, _ in CANDIDATES]
+    today = rows[CANDIDATES[0][0]]
+    assert today[1] == "1.00" and today[2] == "0.000" and today[-1] == "yes"
+    # two Newton iterations leave the solve unconverged: bodies off by centimetres
+    two = rows["newton, 2 it., 4 ls it., tol 1e-6"]
+    assert two[-1] == "no" and float(two[2]) > 1.0

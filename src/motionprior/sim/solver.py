@@ -74,7 +74,8 @@ def _foot_geoms(model: mujoco.MjModel) -> list[int]:
 def pd_playback(model: mujoco.MjModel, motion: Motion, starts: int, seconds: float,
                 control_hz: float) -> Playback:
     """Start at the clip's state at `starts` evenly spaced phases and track its joint angles
-    with the character's PD actuators (no policy), one MjData per start. A chaotic system:
+    with the character's PD actuators (no policy), one MjData per start. `motion` carries
+    forward kinematics (`with_kinematics`). A chaotic system:
     compare settings over a short horizon, where today's settings do not yet fall."""
     substeps = int(round(1.0 / (control_hz * model.opt.timestep)))
     steps = int(round(seconds * control_hz))

@@ -1,0 +1,21 @@
+title: "# Each run cheaper: throughput, samples to a walk, a final policy that holds still (issue 31)"
+intro: |
+  Every number below is read from the committed run folders and bench files named in
+  `results/efficiency/plan.yaml`, by `python scripts/efficiency_report.py`. Periodic
+  evaluations: 8 episodes of at most 10 s from seeded random reference times (selection seed
+  100), every 25 iterations (102,400 samples); DTW is `motion.pose_error.reference_match`
+  against the training clip, world axes (evaluator 2). "Spread" is max - min of the last 10
+  periodic evaluations' DTW.
+settings:
+  - name: "replay 8192 (half fresh)"
+    what: "`--preset walk --disc.replay-size 8192` (about half of each discriminator policy batch from the latest rollout); a screen, stopped at 1.7M"
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [results/efficiency/runs/replay8k-s0]
+  - name: "rsi 1, std 0.1"
+    what: "`--preset walk --env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [results/efficiency/runs/rsi1-std01-s0]

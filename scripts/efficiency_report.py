@@ -1,0 +1,130 @@
+"""results/efficiency/README.md's tables, from committed artifacts only.
+
+    python scripts/efficiency_report.py [--plan results/efficiency/plan.yaml] [--check]
+
+The plan names, for each setting, its runs (folders with config.yaml, metrics.jsonl and
+provenance.json) and the target it is held to; and the bench files (`bench train --json-out`,
+`bench physics --json-out`) measured before and after. Per run: the first periodic evaluation
+meeting the target (samples), the first with no falls, the best DTW with no falls within the
+budget, and the spread (max - min) of the last 10 periodic evaluations' DTW, of the deployed
+policy and, where the run averaged its weights, of the trained weights. `--check` exits 1 if
+the README differs from what the plan generates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+DTW = "eval/dtw_pose_error_m"  # world axes, against the training clip (samples-to-0.05's)
+LAST = 10
+
+
+def evaluations(run: Path, prefix: str = "eval/") -> list[dict]:
+    rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    return [r for r in rows if prefix + "dtw_pose_error_m" in r]
+
+
+def first(evals: list[dict], ok, prefix: str = "eval/") -> int | None:
+    hit = next((r for r in evals if ok(r[prefix + "dtw_pose_error_m"],
+                                        r[prefix + "fall_rate"])), None)
+    return hit["samples"] if hit else None
+
+
+def spread(evals: list[dict], prefix: str = "eval/") -> float | None:
+    if len(evals) < LAST:
+        return None
+    last = [r[prefix + "dtw_pose_error_m"] for r in evals[-LAST:]]
+    return max(last) - min(last)
+
+
+def _m(samples: int | None, end: int) -> str:
+    return f"{samples / 1e6:.1f}M" if samples is not None else f">{end / 1e6:.1f}M"
+
+
+def _f(x: float | None, digits: int = 3) -> str:
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
+def run_row(setting: dict, run: Path) -> list[str]:
+    cfg = yaml.safe_load((run / "config.yaml").read_text())
+    evals = evaluations(run)
+    end = evals[-1]["samples"] if evals else 0
+    budget = float(setting["budget"])
+    target = setting["target"]
+    if target == "dtw":
+        meet = first(evals, lambda d, f: d <= setting["threshold"] and f == 0)
+    else:  # falls: the fall rate at or below the threshold
+        meet = first(evals, lambda d, f: f <= setting["threshold"])
+    no_fall = first(evals, lambda d, f: f == 0)
+    within = [r[DTW] for r in evals if r["samples"] <= budget and r["eval/fall_rate"] == 0]
+    trained = evaluations(run, "eval_trained/")
+    prov = json.loads((run / "provenance.json").read_text())["segments"]
+    minutes = sum(s["wall_s"] for s in prov) / 60
+    met = meet is not None and meet <= budget
+    return [setting["name"], Path(str(cfg["motion"])).stem.removeprefix("humanoid3d_"),
+            str(cfg["seed"]), _m(meet, end) + (" ✓" if met else ""), _m(no_fall, end),
+            _f(min(within) if within else None), _f(spread(evals)),
+            _f(spread(trained, "eval_trained/")), f"{end / 1e6:.1f}M", f"{minutes:.0f}",
+            prov[0]["commit"][:7]]
+
+
+def bench_rows(plan: dict, root: Path) -> list[str]:
+    out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio |",
+           "| --- | --- | --- | --- | --- |"]
+    for b in plan.get("bench", []):
+        r = json.loads((root / b["file"]).read_text())
+        out.append(f"| {b['what']} | {b['label']} | {r.get('training_sps', float('nan')):,.0f}"
+                   f" | {r['physics_sps']:,.0f} | "
+                   f"{_f(r['training_sps'] / r['physics_sps'], 2) if 'training_sps' in r else '–'}"
+                   " |")
+    return out
+
+
+def report(plan: dict, root: Path) -> str:
+    head = ["setting", "clip", "seed", "samples to target", "first no-fall evaluation",
+            "best no-fall DTW within budget (m)", f"last-{LAST} spread (m)",
+            f"last-{LAST} spread, trained weights (m)", "samples run", "minutes", "commit"]
+    lines = [plan["title"], "", plan["intro"].strip(), "",
+             "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    cpus = set()
+    for setting in plan["settings"]:
+        for run in setting["runs"]:
+            lines.append("| " + " | ".join(run_row(setting, root / run)) + " |")
+            for s in json.loads((root / run / "provenance.json").read_text())["segments"]:
+                cpus.add(f"{s.get('cpu')} ({s.get('usable_cores')} cores)")
+    lines += ["", "Targets: " + "; ".join(
+        f"{s['name']}: {'DTW ≤ %g m with no falls' % s['threshold'] if s['target'] == 'dtw' else 'fall rate ≤ %g' % s['threshold']}"
+        f" by {float(s['budget']) / 1e6:g}M samples" for s in plan["settings"]) + ".", ""]
+    if plan.get("bench"):
+        lines += bench_rows(plan, root) + [""]
+    lines += [f"Machine of every run: {', '.join(sorted(cpus))}.", "",
+              "Settings:", ""] + [f"- **{s['name']}**: {s['what'].strip()}"
+                                  for s in plan["settings"]]
+    if plan.get("notes"):
+        lines += ["", plan["notes"].strip()]
+    lines += ["", "Regenerate: `python scripts/efficiency_report.py` (from the repository root)."]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--plan", type=Path, default=Path("results/efficiency/plan.yaml"))
+    p.add_argument("--check", action="store_true")
+    a = p.parse_args()
+    plan = yaml.safe_load(a.plan.read_text())
+    text = report(plan, Path("."))
+    out = a.plan.parent / "README.md"
+    if a.check:
+        return 0 if out.exists() and out.read_text() == text else 1
+    out.write_text(text)
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
