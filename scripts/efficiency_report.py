@@ -73,6 +73,11 @@ def run_row(setting: dict, run: Path) -> list[str]:
             prov[0]["commit"][:7]]
 
 
+def _target(s: dict) -> str:
+    t = s["threshold"]
+    return f"DTW ≤ {t:g} m with no falls" if s["target"] == "dtw" else f"fall rate ≤ {t:g}"
+
+
 def bench_rows(plan: dict, root: Path) -> list[str]:
     out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio |",
            "| --- | --- | --- | --- | --- |"]
@@ -98,8 +103,8 @@ def report(plan: dict, root: Path) -> str:
             for s in json.loads((root / run / "provenance.json").read_text())["segments"]:
                 cpus.add(f"{s.get('cpu')} ({s.get('usable_cores')} cores)")
     lines += ["", "Targets: " + "; ".join(
-        f"{s['name']}: {'DTW ≤ %g m with no falls' % s['threshold'] if s['target'] == 'dtw' else 'fall rate ≤ %g' % s['threshold']}"
-        f" by {float(s['budget']) / 1e6:g}M samples" for s in plan["settings"]) + ".", ""]
+        f"{s['name']}: {_target(s)} by {float(s['budget']) / 1e6:g}M samples"
+        for s in plan["settings"]) + ".", ""]
     if plan.get("bench"):
         lines += bench_rows(plan, root) + [""]
     lines += [f"Machine of every run: {', '.join(sorted(cpus))}.", "",
