@@ -11,8 +11,10 @@ foot contact differs.
 from __future__ import annotations
 
 import statistics
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
+from motionprior import jsonio
 from motionprior.sim.solver import SolverConfig, build_model, compare, pd_playback, physics_sps
 
 CANDIDATES: tuple[tuple[str, SolverConfig], ...] = (
@@ -52,6 +54,8 @@ class PhysicsBench:
     """Control rate (the env's default)."""
     max_mean_mm: float = 1.0
     """Largest mean body-position difference (mm) that counts as equivalent."""
+    json_out: Path | None = None
+    """Also write every setting's rate and differences to this JSON file."""
 
 
 def bench_physics(args: PhysicsBench) -> int:
@@ -75,13 +79,19 @@ def bench_physics(args: PhysicsBench) -> int:
           f"{args.starts} starts x {args.seconds:g} s per clip, against today's setting")
     clip_cols = "".join(f" {c + ' mean mm':>14} {c + ' contacts':>14}" for c in motions)
     print(f"{'setting':<44} {'samples/s':>10} {'vs today':>8}{clip_cols}  equivalent")
-    for (name, _), model, sps in zip(CANDIDATES, models, speed, strict=True):
-        cols, same = "", True
+    rows = []
+    for (name, cfg), model, sps in zip(CANDIDATES, models, speed, strict=True):
+        cols, same, diffs = "", True, {}
         for c, m in motions.items():
-            d = compare(base[c], pd_playback(model, m, args.starts, args.seconds,
-                                            args.policy_hz))
+            d = diffs[c] = compare(base[c], pd_playback(model, m, args.starts, args.seconds,
+                                                        args.policy_hz))
             same &= d["mean_body_m"] * 1000 <= args.max_mean_mm and d["contact_mismatch"] == 0
             cols += f" {1000 * d['mean_body_m']:>14.3f} {d['contact_mismatch']:>14.2%}"
         med = statistics.median(sps)
         print(f"{name:<44} {med:>10,.0f} {med / today:>8.2f}{cols}  {'yes' if same else 'no'}")
+        rows.append({"setting": name, "solver": asdict(cfg), "physics_sps": med,
+                     "vs_today": med / today, "playback": diffs, "equivalent": same})
+    if args.json_out:
+        jsonio.write(args.json_out, {"num_envs": args.num_envs, "nthread": nthread,
+                                     "settings": rows})
     return 0
