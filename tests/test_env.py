@@ -387,3 +387,32 @@ def test_bench_physics_prints_every_candidate_against_today(capsys):
     # two Newton iterations leave the solve unconverged: bodies off by centimetres
     two = rows["newton, 2 it., 4 ls it., tol 1e-6"]
     assert two[-1] == "no" and float(two[2]) > 1.0
+
+
+def test_bench_train_ranks_refuse_a_split_that_does_not_divide(capsys):
+    import os
+
+    from motionprior.cli.main import main
+
+    if len(os.sched_getaffinity(0)) != 2:
+        pytest.skip("written for 2 usable cores (CI's)")
+    assert main(["bench", "train", "--nproc", "3"]) == 2  # 3 does not divide 2 cores
+    assert main(["bench", "train", "--nproc", "2", "--num-envs", "7"]) == 2  # nor 7 worlds
+    err = capsys.readouterr().err
+    assert "--nproc 3" in err and "--nproc 2" in err
+
+
+@pytest.mark.slow
+def test_bench_train_ranks_split_the_worlds(capsys):
+    import os
+
+    from motionprior.cli.main import main
+
+    if len(os.sched_getaffinity(0)) % 2:
+        pytest.skip("needs an even number of usable cores")
+    assert main(["bench", "train", "--nproc", "1", "2", "--num-envs", "8", "--num-steps", "4",
+                 "--iterations", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "N=8 worlds split over the ranks" in out
+    ranks = [r for r in map(str.split, out.splitlines()) if len(r) == 6 and r[0] in "12"]
+    assert [r[0] for r in ranks] == ["1", "2"] and float(ranks[0][-1]) == 1.0

@@ -85,9 +85,9 @@ class TrainBench:
     """Physics backend: 'cpu' (mujoco.batch) or 'warp' (MuJoCo Warp, the gpu extra)."""
     nproc: tuple[int, ...] = ()
     """Rank counts to compare, each run by torchrun in a child process (every rank gets
-    usable cores / ranks simulation threads and one torch thread; num_envs worlds per rank);
-    prints a table of samples/s over all ranks. Empty: measure this process (under torchrun:
-    all its ranks)."""
+    usable cores / ranks simulation threads, one torch thread and num_envs / ranks worlds:
+    the same batch per iteration at every rank count); prints a table of samples/s over all
+    ranks. Empty: measure this process (under torchrun: all its ranks)."""
     json_out: Path | None = None
     """Also write the measured rates to this JSON file."""
 
@@ -322,9 +322,15 @@ def _bench_ranks(args: TrainBench) -> int:
             print(f"motionprior bench: --nproc {n}: use a divisor of the {cores} usable cores",
                   file=sys.stderr)
             return 2
-        flags = []
+        total = _bench_config(args).env.num_envs
+        if total % n:
+            print(f"motionprior bench: --nproc {n}: {total} worlds do not split evenly",
+                  file=sys.stderr)
+            return 2
+        flags = ["--num-envs", str(total // n)]  # the same batch per iteration, split
         for f in fields(args):
-            if f.name not in ("nproc", "nthread", "torch_threads", "json_out", "profile"):
+            if f.name not in ("nproc", "nthread", "torch_threads", "json_out", "profile",
+                              "num_envs"):
                 flags += [f"--{f.name.replace('_', '-')}", str(getattr(args, f.name))]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "rates.json"
@@ -343,8 +349,9 @@ def _bench_ranks(args: TrainBench) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"{cores} usable cores, one torch thread per rank; load average {load:.2f} (other "
           "processes on these cores lower every column)")
-    print(f"N={args.num_envs} worlds per rank x {args.num_steps} steps x {args.iterations} "
-          f"iterations, preset {args.preset}; gloo")
+    cfg = _bench_config(args)
+    print(f"N={cfg.env.num_envs} worlds split over the ranks x {cfg.num_steps} steps x "
+          f"{args.iterations} iterations, preset {args.preset}; gloo")
     print(f"{'ranks':>6} {'threads/rank':>13} {'training/s':>11} {'physics-only/s':>15} "
           f"{'ratio':>6} {'vs 1 rank':>10}")
     for ranks, threads, train, phys in rows:
