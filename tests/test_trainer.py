@@ -521,3 +521,27 @@ def test_a_schema_1_config_keeps_the_values_it_was_trained_with() -> None:
     # a schema-2 config without the key takes the current default
     assert config_from_yaml("\n".join(lines + ["schema: 2"])).policy_ema == \
         TrainConfig().policy_ema
+
+
+def test_kl_annealing_over_the_budgets_end(walk_library) -> None:
+    from motionprior.train.config import UNBOUNDED_SAMPLES
+    from motionprior.train.trainer import kl_scale
+
+    cfg = replace(preset_config("walk"), max_samples=1000, anneal_span=0.2, anneal_to=0.1)
+    assert [kl_scale(cfg, s) for s in (0, 800, 900, 1000, 1200)] == pytest.approx(
+        [1.0, 1.0, 0.55, 0.1, 0.1])
+    assert kl_scale(replace(cfg, anneal_span=0.0), 1000) == 1.0
+    assert kl_scale(replace(cfg, max_samples=UNBOUNDED_SAMPLES), 10**13) == 1.0
+    # the schedule aims at the scaled target: a KL the full target accepts is too large
+    trainer = Trainer(replace(_small(cfg), max_samples=64), walk_library)
+    ppo = trainer.ppo
+    lr = ppo.learning_rate
+    ppo.kl_scale = 0.1
+    ppo._adapt_learning_rate(0.5 * ppo.cfg.desired_kl)
+    assert ppo.learning_rate == pytest.approx(lr / 1.5)
+    m = trainer.iterate()  # 64 of 64 samples: past the whole span
+    assert m["ppo/kl_scale"] == 1.0  # set from the samples before the iteration: 0
+    m = trainer.iterate()
+    assert m["ppo/kl_scale"] == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="anneal"):
+        replace(cfg, anneal_to=0.0)

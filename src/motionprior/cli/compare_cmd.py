@@ -12,7 +12,7 @@ import tyro
 
 from motionprior.eval.report import write_report
 from motionprior.motion.errors import MotionFileError
-from motionprior.train.config import TrainConfig
+from motionprior.train.config import UNBOUNDED_SAMPLES, TrainConfig
 from motionprior.train.presets import preset_config
 
 VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical",
@@ -79,7 +79,7 @@ def parse_budget(text: str) -> tuple[float, int]:
     t = text.strip()
     try:
         if t and t[-1] in "smh":  # lower case: time
-            return float(t[:-1]) * {"s": 1 / 60, "m": 1.0, "h": 60.0}[t[-1]], 10**12
+            return float(t[:-1]) * {"s": 1 / 60, "m": 1.0, "h": 60.0}[t[-1]], UNBOUNDED_SAMPLES
         mult = {"k": 10**3, "K": 10**3, "M": 10**6}.get(t[-1:], 1)
         samples = int(float(t[:-1] if mult > 1 else t) * mult)
         if samples <= 0:

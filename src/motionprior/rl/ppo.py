@@ -179,6 +179,7 @@ class PPO:
                                             device=self.device)
         self.policy = build_policy(cfg, num_obs, num_actions, c).to(self.device)
         self.learning_rate = cfg.learning_rate
+        self.kl_scale = 1.0  # the adaptive schedule aims at desired_kl x this (annealing)
         self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=cfg.learning_rate)
         self._actor_params = self.policy.actor_parameters()
         self._critic_params = list(self.policy.critic.parameters())
@@ -240,9 +241,10 @@ class PPO:
         self.storage.compute_returns(last_values, self.cfg.gamma, self.cfg.lam)
 
     def _adapt_learning_rate(self, kl: float) -> None:
-        if kl > 2.0 * self.cfg.desired_kl:
+        target = self.cfg.desired_kl * self.kl_scale
+        if kl > 2.0 * target:
             self.learning_rate = max(1e-5, self.learning_rate / 1.5)
-        elif 0.0 < kl < 0.5 * self.cfg.desired_kl:
+        elif 0.0 < kl < 0.5 * target:
             self.learning_rate = min(1e-2, self.learning_rate * 1.5)
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate

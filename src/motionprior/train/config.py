@@ -26,9 +26,14 @@ from motionprior.rl.ppo import PPOConfig
 CONFIG_SCHEMA = 2
 """The newest config schema this code reads (raise it, with a migration, when keys change)."""
 
-SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0}
+SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0, "anneal_span": 0.0}
 """Schema 2's new keys at the values that reproduce a schema-1 run (its config lacks them);
 a schema-2 config that lacks one gets the current default."""
+
+
+UNBOUNDED_SAMPLES = 10**12
+"""`max_samples` of a run bounded by wall-clock instead (`compare --budget 30m`): its end in
+samples is unknown, so nothing is scheduled by the sample budget."""
 
 
 class ConfigError(InputFileError):
@@ -92,6 +97,12 @@ class TrainConfig:
     observation normaliser), the policy that periodic evaluations score and that final
     checkpoints and policy.pt hold (0: none; the trained weights themselves). Training itself
     is unchanged."""
+    anneal_span: float = 0.0
+    """Fraction of the sample budget, at its end, over which PPO's KL target falls linearly
+    to `anneal_to` of its value (0: none): smaller policy steps as the run ends, so its
+    final checkpoints differ less."""
+    anneal_to: float = 0.1
+    """The KL target's factor at the budget's end when `anneal_span` > 0."""
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
@@ -102,6 +113,11 @@ class TrainConfig:
     read with its version's values for the keys it lacks. Configs written before the field
     existed are version 1."""
 
+    @property
+    def sample_budget(self) -> int | None:
+        """The run's end in samples (None: it ends by wall-clock)."""
+        return None if self.max_samples >= UNBOUNDED_SAMPLES else self.max_samples
+
     def __post_init__(self) -> None:
         if isinstance(self.schema, bool) or not 1 <= self.schema <= CONFIG_SCHEMA:
             raise ValueError(f"config schema {self.schema} is not one this motionprior reads "
@@ -110,6 +126,9 @@ class TrainConfig:
             raise ValueError(f"final_checkpoints must be >= 0, got {self.final_checkpoints}")
         if not 0.0 <= self.policy_ema < 1.0:
             raise ValueError(f"policy_ema must be in [0, 1), got {self.policy_ema}")
+        if not 0.0 <= self.anneal_span <= 1.0 or not 0.0 < self.anneal_to <= 1.0:
+            raise ValueError(f"anneal_span must be in [0, 1] and anneal_to in (0, 1], got "
+                             f"{self.anneal_span} and {self.anneal_to}")
         if not 0.0 <= self.final_span < 1.0:
             raise ValueError(f"final_span must be in [0, 1), got {self.final_span}")
 

@@ -184,7 +184,7 @@ def final_marks(cfg: TrainConfig) -> list[int]:
     """Sample counts after which a final policy is kept, the budget's end excluded (that one
     is written after the loop): `final_checkpoints` evenly over the last `final_span`."""
     k = cfg.final_checkpoints
-    if k < 2 or cfg.max_samples >= 10**12:  # a wall-clock budget has no known end in samples
+    if k < 2 or cfg.sample_budget is None:
         return []
     return [int(cfg.max_samples * (1 - cfg.final_span * (k - 1 - i) / (k - 1)))
             for i in range(k - 1)]

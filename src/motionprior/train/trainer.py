@@ -46,6 +46,16 @@ def run_env_config(cfg: TrainConfig) -> EnvConfig:
     return replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
 
 
+def kl_scale(cfg: TrainConfig, samples: int) -> float:
+    """The factor on PPO's KL target after `samples`: 1, then over the budget's last
+    `anneal_span` linearly down to `anneal_to` (a wall-clock budget has no end in samples)."""
+    if not cfg.anneal_span or cfg.sample_budget is None:
+        return 1.0
+    start = cfg.max_samples * (1.0 - cfg.anneal_span)
+    done = min(max((samples - start) / (cfg.max_samples - start), 0.0), 1.0)
+    return 1.0 - done * (1.0 - cfg.anneal_to)
+
+
 STAGES = ("physics", "env", "inference", "windows", "rewards", "ppo", "disc")
 """An iteration's stages, as `Trainer.timing` sums them: the simulator's C step; the rest of
 `env.step` (PD targets, observations, features, resets); policy inference (actions, values);
@@ -162,7 +172,9 @@ class Trainer:
         metrics = self._rewards(policy_inputs)
         ppo.compute_returns(self.obs)
         t2 = tic()
+        ppo.kl_scale = kl_scale(cfg, self.samples)
         metrics.update({f"ppo/{k}": v for k, v in ppo.update().items()})
+        metrics["ppo/kl_scale"] = ppo.kl_scale
         if self.ema is not None:
             self.ema.update_parameters(ppo.policy)
         t3 = tic()
