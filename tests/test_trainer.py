@@ -45,9 +45,13 @@ def _params(trainer: Trainer) -> list[torch.Tensor]:
 
 
 @pytest.mark.parametrize("preset", ["walk", "walk-heading-adaptive-hierarchical", "walk-tracking",
-                                    "walk-heading-normadv"])
+                                    "walk-heading-normadv", "walk+ema+style-termination"])
 def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> None:
-    cfg = _small(preset_config(preset))
+    name, *extras = preset.split("+")
+    cfg = _small(preset_config(name))
+    if extras:  # the moving average and the low-style counters are part of the state too
+        # an untrained discriminator's BCE reward is about 2 log 2 = 1.39: some episodes end
+        cfg = replace(cfg, policy_ema=0.9, style_termination=1.39, style_termination_steps=2)
     straight = Trainer(cfg, walk_library)
     for _ in range(4):
         straight.iterate()
@@ -62,6 +66,7 @@ def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> N
         resumed.iterate()
 
     assert resumed.samples == straight.samples
+    assert not extras or 0 < straight._style_cuts == resumed._style_cuts
     for a, b in zip(_params(straight), _params(resumed), strict=True):
         assert torch.equal(a, b)
     # every tensor of the state: networks, normalisers, optimisers, replay buffers, worlds,
@@ -436,10 +441,14 @@ def test_training_on_a_capture_warns_of_its_health_and_grounds_it(tmp_path: Path
     assert not (tmp_path / "c").exists()
 
 
-def test_policy_inputs_from_per_state_features_equal_featurised_windows(walk_library) -> None:
+@pytest.mark.parametrize("style_cut", [0.0, 1e9])
+def test_policy_inputs_from_per_state_features_equal_featurised_windows(walk_library,
+                                                                        style_cut) -> None:
     # each state featurised once (and the reset worlds' new history) gives exactly what
-    # featurising every step's whole window gives, resets included
-    cfg = replace(_small(preset_config("walk-heading-hierarchical")), num_steps=24)
+    # featurising every step's whole window gives, resets included (also those of style
+    # termination, which the env does not see: every 5th step with the 1e9 threshold)
+    cfg = replace(_small(preset_config("walk-heading-hierarchical")), num_steps=24,
+                  style_termination=style_cut, style_termination_steps=5)
     trainer = Trainer(cfg, walk_library)
     windows, dones, step = [], [], trainer.env.step
 
@@ -451,7 +460,8 @@ def test_policy_inputs_from_per_state_features_equal_featurised_windows(walk_lib
 
     trainer.env.step = recording
     trainer.iterate()
-    assert any(d.any() for d in dones)  # resets happened: early falls of an untrained policy
+    # resets happened: early falls of an untrained policy, or the style terminations
+    assert any(d.any() for d in dones) or trainer._style_cuts == 4 * 8
     for k, s in enumerate(trainer.inputs):
         for t, w in enumerate(windows):
             assert torch.equal(trainer._inputs[k][t], s(w)), (s.name, t)
@@ -545,3 +555,20 @@ def test_kl_annealing_over_the_budgets_end(walk_library) -> None:
     assert m["ppo/kl_scale"] == pytest.approx(0.1)
     with pytest.raises(ValueError, match="anneal"):
         replace(cfg, anneal_to=0.0)
+
+
+def test_style_termination_ends_episodes_after_k_low_reward_steps(walk_library) -> None:
+    base = _small(preset_config("walk"))
+    env = replace(base.env, early_termination=False, termination_height=-1.0)
+    # every reward is below a threshold of 1e9: every episode ends after its 3rd step
+    cfg = replace(base, env=env, style_termination=1e9, style_termination_steps=3)
+    trainer = Trainer(cfg, walk_library)
+    m = trainer.iterate()
+    assert m["episodes/style_terminations"] == 2 * 8  # steps 3 and 6 of 8, in 8 worlds
+    assert torch.equal(trainer.env.steps, torch.full((8,), 2))
+    assert trainer._episode_len and set(trainer._episode_len) == {3.0}
+    never = Trainer(replace(cfg, style_termination=1e-30), walk_library)
+    assert "episodes/style_terminations" in never.iterate()
+    assert never._style_cuts == 0 and torch.equal(never.env.steps, torch.full((8,), 8))
+    with pytest.raises(ValueError, match="style_termination"):
+        replace(cfg, style_termination_steps=0)

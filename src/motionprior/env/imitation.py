@@ -273,6 +273,16 @@ class ImitationEnv:
             obs[torch.as_tensor(done)] = self._observation(self.sim_state())[torch.as_tensor(done)]
         return obs, reward, terminated, truncated, info
 
+    def end_episodes(self, ids: np.ndarray, obs: torch.Tensor) -> torch.Tensor:
+        """End the episodes of worlds `ids` now, for a reason the env does not see (the
+        trainer's style termination): reset them as a termination would, and return `obs`
+        with their rows the new episodes' first observations."""
+        self._reset_worlds(ids)
+        obs = obs.clone()
+        t = torch.as_tensor(ids, device=obs.device)
+        obs[t] = self._observation(self.sim_state())[t]
+        return obs
+
 
 def reference_state(library: MotionLibrary, clips: np.ndarray, times: np.ndarray
                     ) -> dict[str, np.ndarray]:

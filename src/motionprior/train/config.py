@@ -26,7 +26,8 @@ from motionprior.rl.ppo import PPOConfig
 CONFIG_SCHEMA = 2
 """The newest config schema this code reads (raise it, with a migration, when keys change)."""
 
-SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0, "anneal_span": 0.0}
+SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0, "anneal_span": 0.0,
+                                   "style_termination": 0.0}
 """Schema 2's new keys at the values that reproduce a schema-1 run (its config lacks them);
 a schema-2 config that lacks one gets the current default."""
 
@@ -103,6 +104,12 @@ class TrainConfig:
     final checkpoints differ less."""
     anneal_to: float = 0.1
     """The KL target's factor at the budget's end when `anneal_span` > 0."""
+    style_termination: float = 0.0
+    """End an episode when its style reward r_S stays below this for
+    `style_termination_steps` steps in a row (0: never; AMP runs only). Periodic and final
+    evaluations never end episodes this way."""
+    style_termination_steps: int = 10
+    """Steps of low style reward that end an episode when `style_termination` > 0."""
     env: EnvConfig = field(default_factory=EnvConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
     disc: DiscriminatorConfig = field(default_factory=DiscriminatorConfig)
@@ -129,6 +136,8 @@ class TrainConfig:
         if not 0.0 <= self.anneal_span <= 1.0 or not 0.0 < self.anneal_to <= 1.0:
             raise ValueError(f"anneal_span must be in [0, 1] and anneal_to in (0, 1], got "
                              f"{self.anneal_span} and {self.anneal_to}")
+        if self.style_termination < 0 or self.style_termination_steps < 1:
+            raise ValueError("style_termination must be >= 0 and style_termination_steps >= 1")
         if not 0.0 <= self.final_span < 1.0:
             raise ValueError(f"final_span must be in [0, 1), got {self.final_span}")
 

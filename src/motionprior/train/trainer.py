@@ -118,6 +118,9 @@ class Trainer:
         self.timing = dict.fromkeys(STAGES, 0.0)  # seconds per stage, summed over iterations
         self._episode_len: list[float] = []
         self._ep_steps = torch.zeros(n, device=dev)
+        self.style_cut = bool(cfg.style_termination) and self.prior is not None
+        self._low_style = torch.zeros(n, dtype=torch.long, device=dev)  # steps in a row
+        self._style_cuts = 0
 
     # ----- one iteration ---------------------------------------------------------------
     def iterate(self) -> dict[str, float]:
@@ -133,6 +136,8 @@ class Trainer:
             actions = ppo.act(self.obs)
             t1 = tic()
             obs, task_r, term, trunc, info = env.step(actions)
+            if self.style_cut:
+                obs, term = self._style_termination(obs, term, trunc, info["window"])
             t2 = tic()
             ppo.process_env_step(None, term, trunc, info["final_obs"])  # rewards: _rewards
             t3 = tic()
@@ -202,8 +207,27 @@ class Trainer:
             "sps/total": n / total, "sps/physics": n / max(spent["physics"], 1e-9),
             **{f"time/{k}_frac": v / total for k, v in spent.items()},
             "bad_states": env.bad_state_count,
+            **({"episodes/style_terminations": self._style_cuts} if self.style_cut else {}),
         })
         return metrics
+
+    def _style_termination(self, obs: torch.Tensor, term: torch.Tensor, trunc: torch.Tensor,
+                           window: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """End the episodes whose style reward has stayed below `style_termination` for
+        `style_termination_steps` steps: terminated, reset, their next observations
+        replaced. Scored by the same discriminators the rollout's rewards will be."""
+        cfg = self.cfg
+        r, _ = self.prior.reward([s(window) for s in self.inputs])
+        done = term | trunc
+        low = (r < cfg.style_termination) & ~done
+        self._low_style = torch.where(low, self._low_style + 1, 0)
+        cut = self._low_style >= cfg.style_termination_steps
+        if not bool(cut.any()):
+            return obs, term
+        ids = torch.nonzero(cut.cpu()).flatten().numpy()
+        self._low_style[cut] = 0
+        self._style_cuts += len(ids)
+        return self.env.end_episodes(ids, obs), term | cut
 
     def _data_inputs(self, n: int) -> list[torch.Tensor]:
         h = self.env.history.shape[1]
@@ -254,7 +278,8 @@ class Trainer:
             "weighting": self.weighting.state_dict(),
             "env": self.env.state_dict(),
             "generator": self.generator.get_state(),
-            "obs": self.obs, "ep_steps": self._ep_steps,
+            "obs": self.obs, "ep_steps": self._ep_steps, "low_style": self._low_style,
+            "style_cuts": self._style_cuts,
             "torch_rng": torch.get_rng_state(),
         }
 
@@ -271,4 +296,7 @@ class Trainer:
         self.generator.set_state(state["generator"])
         self.obs = state["obs"]
         self._ep_steps = state["ep_steps"]
+        if "low_style" in state:  # checkpoints before style termination: no counters
+            self._low_style = state["low_style"].clone()
+            self._style_cuts = int(state["style_cuts"])
         torch.set_rng_state(state["torch_rng"])
