@@ -90,6 +90,50 @@ def bench_rows(plan: dict, root: Path) -> list[str]:
     return out
 
 
+STAGES = {"physics": "physics (simulator step)", "env": "observations, features, resets",
+          "inference": "policy inference", "windows": "discriminator windows",
+          "rewards": "style scoring, reward mix, returns", "ppo": "PPO update",
+          "disc": "discriminator update"}
+
+
+def profile_rows(plan: dict, root: Path) -> list[str]:
+    """Stage shares of an iteration, one column per profiled bench file."""
+    files = [b for b in plan.get("bench", []) if "profile" in b]
+    if not files:
+        return []
+    data = [json.loads((root / b["file"]).read_text()) for b in files]
+    out = ["| stage | " + " | ".join(f"{b['profile']}: ms/iteration (share)" for b in files)
+           + " |", "|" + " --- |" * (len(files) + 1)]
+    shares = []
+    for d in data:
+        rows = dict(d["stages_s"])
+        if d.get("eval_every") and d.get("evaluation_s"):
+            rows["evaluation"] = d["evaluation_s"] / d["eval_every"]
+        shares.append(rows)
+    names = {**STAGES, "evaluation": "periodic evaluation (spread over its iterations)"}
+    for key, name in names.items():
+        cells = [f"{1000 * r[key]:.0f} ({r[key] / sum(r.values()):.0%})" if key in r else "–"
+                 for r in shares]
+        out.append(f"| {name} | " + " | ".join(cells) + " |")
+    return out
+
+
+def physics_rows(plan: dict, root: Path) -> list[str]:
+    if not plan.get("physics"):
+        return []
+    d = json.loads((root / plan["physics"]).read_text())
+    clips = list(d["settings"][0]["playback"])
+    out = ["| solver setting | physics-only samples/s | vs today | " + " | ".join(
+        f"{c}: mean body difference (mm) / foot contacts differing" for c in clips)
+        + " | equivalent |", "|" + " --- |" * (4 + len(clips))]
+    for r in d["settings"]:
+        cells = [f"{1000 * r['playback'][c]['mean_body_m']:.3f} / "
+                 f"{r['playback'][c]['contact_mismatch']:.2%}" for c in clips]
+        out.append(f"| {r['setting']} | {r['physics_sps']:,.0f} | {r['vs_today']:.2f} | "
+                   + " | ".join(cells) + f" | {'yes' if r['equivalent'] else 'no'} |")
+    return out
+
+
 def report(plan: dict, root: Path) -> str:
     head = ["setting", "clip", "seed", "samples to target", "first no-fall evaluation",
             "best no-fall DTW within budget (m)", f"last-{LAST} spread (m)",
@@ -106,7 +150,9 @@ def report(plan: dict, root: Path) -> str:
         f"{s['name']}: {_target(s)} by {float(s['budget']) / 1e6:g}M samples"
         for s in plan["settings"]) + ".", ""]
     if plan.get("bench"):
-        lines += bench_rows(plan, root) + [""]
+        lines += bench_rows(plan, root) + [""] + profile_rows(plan, root) + [""]
+    if plan.get("physics"):
+        lines += physics_rows(plan, root) + [""]
     lines += [f"Machine of every run: {', '.join(sorted(cpus))}.", "",
               "Settings:", ""] + [f"- **{s['name']}**: {s['what'].strip()}"
                                   for s in plan["settings"]]

@@ -106,3 +106,12 @@ def test_demo_from_a_non_editable_install_evaluates_the_shipped_policy(tmp_path:
     assert p.stdout.splitlines()[0].startswith(str(site))
     assert f"shipped checkpoint {shipped}" in p.stdout and "no shipped checkpoint" not in p.stdout
     assert "fall_rate" in p.stdout
+
+
+def test_the_efficiency_report_is_what_its_committed_runs_generate() -> None:
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "scripts/efficiency_report.py", "--check"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, "results/efficiency/README.md is stale: run the script"
