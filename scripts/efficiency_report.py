@@ -143,6 +143,11 @@ def report(plan: dict, root: Path) -> str:
     cpus = set()
     for setting in plan["settings"]:
         for run in setting["runs"]:
+            if not (root / run / "policy.pt").exists() and not setting.get("stopped"):
+                # planned, or still running
+                lines.append(f"| {setting['name']} | `{Path(run).name}`: not finished |"
+                             + " |" * (len(head) - 2))
+                continue
             lines.append("| " + " | ".join(run_row(setting, root / run)) + " |")
             for s in json.loads((root / run / "provenance.json").read_text())["segments"]:
                 cpus.add(f"{s.get('cpu')} ({s.get('usable_cores')} cores)")

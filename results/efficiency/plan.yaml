@@ -9,6 +9,7 @@ intro: |
 settings:
   - name: "replay 8192 (half fresh)"
     what: "`--preset walk --disc.replay-size 8192` (about half of each discriminator policy batch from the latest rollout); a screen, stopped at 1.7M"
+    stopped: true
     target: dtw
     threshold: 0.05
     budget: 5e6
@@ -18,4 +19,18 @@ settings:
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/rsi1-std01-s0]
+    runs: [results/efficiency/runs/rsi1-std01-s0, results/efficiency/runs/rsi1-std01-s1,
+           results/efficiency/runs/rsi1-std01-s2]
+  - name: "rsi 1, std 0.1, KL annealed"
+    what: "as rsi 1, std 0.1, with `--anneal-span 0.3 --anneal-to 0.1`: over the last 30 % of the budget PPO's KL target falls to a tenth (seed 0 is the same run as rsi 1, std 0.1's until 3.5M)"
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [results/efficiency/runs/anneal-s0]
+  - name: "heading, rsi 1, std 0.1"
+    what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
+    target: falls
+    threshold: 0.1
+    budget: 5e6
+    runs: [results/efficiency/runs/heading-rsi1-std01-s0, results/efficiency/runs/heading-rsi1-std01-s1,
+           results/efficiency/runs/heading-rsi1-std01-s2]
