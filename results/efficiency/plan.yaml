@@ -22,11 +22,12 @@ settings:
     runs: [results/efficiency/runs/rsi1-std01-s0, results/efficiency/runs/rsi1-std01-s1,
            results/efficiency/runs/rsi1-std01-s2]
   - name: "rsi 1, std 0.1, KL annealed"
-    what: "as rsi 1, std 0.1, with `--anneal-span 0.3 --anneal-to 0.1`: over the last 30 % of the budget PPO's KL target falls to a tenth (seed 0 is the same run as rsi 1, std 0.1's until 3.5M)"
+    what: "as rsi 1, std 0.1, with `--anneal-span 0.3 --anneal-to 0.1`: over the last 30 % of the budget PPO's KL target falls to a tenth (each seed is the same run as rsi 1, std 0.1's until 3.5M: a paired comparison)"
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/anneal-s0]
+    runs: [results/efficiency/runs/anneal-s0, results/efficiency/runs/anneal-s1,
+           results/efficiency/runs/anneal-s2]
   - name: "heading, rsi 1, std 0.1"
     what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
     target: falls
