@@ -553,6 +553,13 @@ def test_kl_annealing_over_the_budgets_end(walk_library) -> None:
     assert m["ppo/kl_scale"] == 1.0  # set from the samples before the iteration: 0
     m = trainer.iterate()
     assert m["ppo/kl_scale"] == pytest.approx(0.1)
+    lrs = [g["lr"] for t in trainer.prior.terms for g in t.optimizer.param_groups]
+    assert lrs == [cfg.disc.lr]  # the discriminator's is left alone unless asked
+    disc = Trainer(replace(_small(cfg), max_samples=64, anneal_disc=True), walk_library)
+    disc.iterate()
+    disc.iterate()
+    lrs = [g["lr"] for t in disc.prior.terms for g in t.optimizer.param_groups]
+    assert lrs == [pytest.approx(0.1 * cfg.disc.lr)]
     with pytest.raises(ValueError, match="anneal"):
         replace(cfg, anneal_to=0.0)
 

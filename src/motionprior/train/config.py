@@ -27,7 +27,7 @@ CONFIG_SCHEMA = 2
 """The newest config schema this code reads (raise it, with a migration, when keys change)."""
 
 SCHEMA_1_VALUES: dict[str, Any] = {"policy_ema": 0.0, "anneal_span": 0.0,
-                                   "style_termination": 0.0}
+                                   "anneal_disc": False, "style_termination": 0.0}
 """Schema 2's new keys at the values that reproduce a schema-1 run (its config lacks them);
 a schema-2 config that lacks one gets the current default."""
 
@@ -104,6 +104,9 @@ class TrainConfig:
     final checkpoints differ less."""
     anneal_to: float = 0.1
     """The KL target's factor at the budget's end when `anneal_span` > 0."""
+    anneal_disc: bool = False
+    """Also scale the discriminators' learning rate by the same factor, so that the style
+    reward the policy settles on stops moving too."""
     style_termination: float = 0.0
     """End an episode when its style reward r_S stays below this for
     `style_termination_steps` steps in a row (0: never; AMP runs only). Periodic and final

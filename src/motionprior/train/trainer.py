@@ -184,6 +184,10 @@ class Trainer:
             self.ema.update_parameters(ppo.policy)
         t3 = tic()
         if self.prior is not None:
+            if cfg.anneal_disc:
+                for term in self.prior.terms:
+                    for group in term.optimizer.param_groups:
+                        group["lr"] = cfg.disc.lr * ppo.kl_scale
             valid = self._valid.flatten()
             self.prior.observe_policy([x[valid] for x in policy_inputs])
             metrics.update({f"disc/{k}": v for k, v in self.prior.update(
