@@ -7,6 +7,13 @@ intro: |
   against the training clip, world axes (evaluator 2). "Spread" is max - min of the last 10
   periodic evaluations' DTW.
 settings:
+  - name: "old defaults (evaluator 1)"
+    what: "`--preset walk` before this issue (rsi 0.5, learned std from 0.2, no averaging), 10M samples, evaluated every 50 iterations by evaluator 1 (results/samples-to-0.05; `checkpoints/walk` is walk-ship's run: 16 x 20 s every 25 iterations): context, not comparable number for number; their last 10 evaluations span 2M samples"
+    stopped: true
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [checkpoints/walk, results/samples-to-0.05/walk-s1, results/samples-to-0.05/walk-s2]
   - name: "replay 8192 (half fresh)"
     what: "`--preset walk --disc.replay-size 8192` (about half of each discriminator policy batch from the latest rollout); a screen, stopped at 1.7M"
     stopped: true
