@@ -33,14 +33,14 @@ settings:
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/anneal-s1]
+    runs: [results/efficiency/runs/anneal-s1, results/efficiency/runs/anneal-s0,
+           results/efficiency/runs/anneal-s2]
   - name: "rsi 1, std 0.1, KL and discriminator annealed"
     what: "as rsi 1, std 0.1, KL annealed, with `--anneal-disc`: the discriminator's learning rate falls by the same factor"
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/anneal-disc-s1, results/efficiency/runs/anneal-disc-s0,
-           results/efficiency/runs/anneal-disc-s2]
+    runs: [results/efficiency/runs/anneal-disc-s1]
   - name: "heading, rsi 1, std 0.1"
     what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
     target: falls
