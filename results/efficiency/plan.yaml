@@ -41,10 +41,34 @@ settings:
     threshold: 0.05
     budget: 5e6
     runs: [results/efficiency/runs/anneal-disc-s1]
-  - name: "heading, rsi 1, std 0.1"
-    what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
+  - name: "heading, annealed recipe"
+    what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98 --anneal-span 0.3 --anneal-to 0.1`"
     target: falls
     threshold: 0.1
     budget: 5e6
-    runs: [results/efficiency/runs/heading-rsi1-std01-s0, results/efficiency/runs/heading-rsi1-std01-s1,
-           results/efficiency/runs/heading-rsi1-std01-s2]
+    runs: [results/efficiency/runs/heading-anneal-s0, results/efficiency/runs/heading-anneal-s1,
+           results/efficiency/runs/heading-anneal-s2]
+  - name: "jog, annealed recipe"
+    what: "the annealed recipe on DeepMimic's jog (not tuned on), 10M samples"
+    target: dtw
+    threshold: 0.08
+    budget: 10e6
+    runs: [results/efficiency/runs/jog-anneal-s0]
+  - name: "CMU 35_01, annealed recipe"
+    what: "the annealed recipe on CMU 35_01.bvh (retargeted on load; not tuned on), 10M samples"
+    target: dtw
+    threshold: 0.08
+    budget: 10e6
+    runs: [results/efficiency/runs/cmu35-anneal-s0]
+  - name: "10M walk-heading, today"
+    what: "`--preset walk-heading --max-samples 10000000` on e736905 (before this issue), run back to back with the next row on the same machine: its minutes are the wall-clock comparison"
+    target: falls
+    threshold: 0.1
+    budget: 10e6
+    runs: [results/efficiency/runs/heading10m-today]
+  - name: "10M walk-heading, new"
+    what: "the same preset and seed with the annealed recipe, right after"
+    target: falls
+    threshold: 0.1
+    budget: 10e6
+    runs: [results/efficiency/runs/heading10m-new]
