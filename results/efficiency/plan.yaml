@@ -41,6 +41,18 @@ settings:
     threshold: 0.05
     budget: 5e6
     runs: [results/efficiency/runs/anneal-disc-s1]
+  - name: "annealed recipe, 2 PPO epochs"
+    what: "the annealed recipe with `--ppo.num-epochs 2` (half the update's compute): throughput bought with learning per sample?"
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [results/efficiency/runs/epochs2-anneal-s0]
+  - name: "annealed recipe, 512 worlds x 8 steps"
+    what: "the annealed recipe with `--env.num-envs 512 --num-steps 8` (the same 4,096 samples per iteration in half the env calls)"
+    target: dtw
+    threshold: 0.05
+    budget: 5e6
+    runs: [results/efficiency/runs/worlds512x8-anneal-s0]
   - name: "heading, annealed recipe"
     what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98 --anneal-span 0.3 --anneal-to 0.1`"
     target: falls
