@@ -21,6 +21,7 @@ from pathlib import Path
 import yaml
 
 DTW = "eval/dtw_pose_error_m"  # world axes, against the training clip (samples-to-0.05's)
+HEADING = "eval/dtw_local_pose_error_m"  # the same, heading frame
 LAST = 10
 
 
@@ -61,13 +62,19 @@ def run_row(setting: dict, run: Path) -> list[str]:
     else:  # falls: the fall rate at or below the threshold
         meet = first(evals, lambda d, f: f <= setting["threshold"])
     no_fall = first(evals, lambda d, f: f == 0)
+    # the same target in the heading frame (per-frame yaw removed): a walk that curves is
+    # not penalised for its direction
+    scored = target == "dtw" and all(HEADING in r for r in evals)  # evaluator 1: none
+    heading = next((r["samples"] for r in evals if r[HEADING] <= setting["threshold"]
+                    and r["eval/fall_rate"] == 0), None) if scored else None
     within = [r[DTW] for r in evals if r["samples"] <= budget and r["eval/fall_rate"] == 0]
     trained = evaluations(run, "eval_trained/")
     prov = json.loads((run / "provenance.json").read_text())["segments"]
     minutes = sum(s["wall_s"] for s in prov) / 60
     met = meet is not None and meet <= budget
     return [setting["name"], Path(str(cfg["motion"])).stem.removeprefix("humanoid3d_"),
-            str(cfg["seed"]), _m(meet, end) + (" ✓" if met else ""), _m(no_fall, end),
+            str(cfg["seed"]), _m(meet, end) + (" ✓" if met else ""),
+            (_m(heading, end) if scored else "–"), _m(no_fall, end),
             _f(min(within) if within else None), _f(spread(evals)),
             _f(spread(trained, "eval_trained/")), f"{end / 1e6:.1f}M", f"{minutes:.0f}",
             prov[0]["commit"][:7]]
@@ -135,7 +142,8 @@ def physics_rows(plan: dict, root: Path) -> list[str]:
 
 
 def report(plan: dict, root: Path) -> str:
-    head = ["setting", "clip", "seed", "samples to target", "first no-fall evaluation",
+    head = ["setting", "clip", "seed", "samples to target", "samples to it, heading frame",
+            "first no-fall evaluation",
             "best no-fall DTW within budget (m)", f"last-{LAST} spread (m)",
             f"last-{LAST} spread, trained weights (m)", "samples run", "minutes", "commit"]
     lines = [plan["title"], "", plan["intro"].strip(), "",

@@ -4,8 +4,9 @@ intro: |
   `results/efficiency/plan.yaml`, by `python scripts/efficiency_report.py`. Periodic
   evaluations: 8 episodes of at most 10 s from seeded random reference times (selection seed
   100), every 25 iterations (102,400 samples); DTW is `motion.pose_error.reference_match`
-  against the training clip, world axes (evaluator 2). "Spread" is max - min of the last 10
-  periodic evaluations' DTW.
+  against the training clip, world axes (evaluator 2; the targets' measure), and, in one
+  column, the heading frame. "Spread" is max - min of the last 10 periodic evaluations'
+  world-axes DTW.
 settings:
   - name: "old defaults (evaluator 1)"
     what: "`--preset walk` before this issue (rsi 0.5, learned std from 0.2, no averaging), 10M samples, evaluated every 50 iterations by evaluator 1 (results/samples-to-0.05; `checkpoints/walk` is walk-ship's run: 16 x 20 s every 25 iterations): context, not comparable number for number; their last 10 evaluations span 2M samples"
