@@ -86,13 +86,14 @@ def _target(s: dict) -> str:
 
 
 def bench_rows(plan: dict, root: Path) -> list[str]:
-    out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio |",
+    out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio "
+           "(median of the iterations' where measured so) |",
            "| --- | --- | --- | --- | --- |"]
     for b in plan.get("bench", []):
         r = json.loads((root / b["file"]).read_text())
         out.append(f"| {b['what']} | {b['label']} | {r.get('training_sps', float('nan')):,.0f}"
                    f" | {r['physics_sps']:,.0f} | "
-                   f"{_f(r['training_sps'] / r['physics_sps'], 2) if 'training_sps' in r else '–'}"
+                   f"{_f(r.get('ratio', r['training_sps'] / r['physics_sps']), 2)}"
                    " |")
     return out
 
@@ -158,7 +159,8 @@ def report(plan: dict, root: Path) -> str:
                 continue
             lines.append("| " + " | ".join(run_row(setting, root / run)) + " |")
             for s in json.loads((root / run / "provenance.json").read_text())["segments"]:
-                cpus.add(f"{s.get('cpu')} ({s.get('usable_cores')} cores)")
+                if s.get("cpu"):  # recorded since issue 15
+                    cpus.add(f"{s['cpu']} ({s.get('usable_cores')} cores)")
     lines += ["", "Targets: " + "; ".join(
         f"{s['name']}: {_target(s)} by {float(s['budget']) / 1e6:g}M samples"
         for s in plan["settings"]) + ".", ""]

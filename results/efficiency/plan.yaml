@@ -7,6 +7,19 @@ intro: |
   against the training clip, world axes (evaluator 2; the targets' measure), and, in one
   column, the heading frame. "Spread" is max - min of the last 10 periodic evaluations'
   world-axes DTW.
+bench:
+  - what: "bench train, preset walk (256 worlds x 16 steps)"
+    label: "e736905, before this issue (its bench: 1 warm-up, 6 iterations, one replay)"
+    file: results/efficiency/bench/train-walk-before.json
+  - what: "bench train, preset walk (256 worlds x 16 steps)"
+    label: "this issue's code (2 warm-ups, 6 iterations, each replayed after it)"
+    file: results/efficiency/bench/train-walk-after.json
+    profile: walk
+  - what: "bench train, preset walk-heading-hierarchical"
+    label: "this issue's code"
+    file: results/efficiency/bench/train-walk-heading-hierarchical-after.json
+    profile: walk-heading-hierarchical
+physics: results/efficiency/bench/physics.json
 settings:
   - name: "old defaults (evaluator 1)"
     what: "`--preset walk` before this issue (rsi 0.5, learned std from 0.2, no averaging), 10M samples, evaluated every 50 iterations by evaluator 1 (results/samples-to-0.05; `checkpoints/walk` is walk-ship's run: 16 x 20 s every 25 iterations): context, not comparable number for number; their last 10 evaluations span 2M samples"
@@ -85,3 +98,21 @@ settings:
     threshold: 0.1
     budget: 10e6
     runs: [results/efficiency/runs/heading10m-new]
+notes: |
+  Reading (words only; the numbers are the tables'):
+  - Resetting every episode to a reference state and starting the action std at 0.1 stand the
+    walk up about twice as early as the old defaults (the first no-fall column).
+  - In the heading frame every run of the new settings reaches 0.05 m well inside 5M; in
+    world axes, the target's measure, only some do. A walk with no task drifts in heading,
+    and world axes count the drift, so the world-axes DTW of a seed at 4-5M swings between
+    evaluations by several centimetres.
+  - Paired runs (the same seed, bit-identical until annealing starts at 3.5M) land on either
+    side of 0.05 m: annealing the KL target helped seed 1 and hurt seed 0; annealing the
+    discriminator too did no better on seed 1. The moving average's spread is below the
+    trained weights' in every run but not at 0.015 m.
+  - Throughput: the training / physics-only ratio did not move (PPO's update is compute-bound
+    on these 2 cores, and the physics step inside training runs slower than its bare replay).
+    No solver setting is both faster and equivalent to today's: the capped Newton solver is
+    identical but not faster (its solve converges in one or two iterations anyway), PGS and a
+    4-iteration cap are faster but move foot contacts.
+  - No default has changed.
