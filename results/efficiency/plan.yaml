@@ -55,37 +55,37 @@ settings:
     threshold: 0.05
     budget: 5e6
     runs: [results/efficiency/runs/anneal-disc-s1]
-  - name: "annealed recipe, 2 PPO epochs"
-    what: "the annealed recipe with `--ppo.num-epochs 2` (half the update's compute): throughput bought with learning per sample?"
+  - name: "rsi 1, std 0.1, 2 PPO epochs"
+    what: "rsi 1, std 0.1 with `--ppo.num-epochs 2` (half the update's compute): throughput bought with learning per sample?"
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/epochs2-anneal-s0]
-  - name: "annealed recipe, 512 worlds x 8 steps"
-    what: "the annealed recipe with `--env.num-envs 512 --num-steps 8` (the same 4,096 samples per iteration in half the env calls)"
+    runs: [results/efficiency/runs/epochs2-s0]
+  - name: "rsi 1, std 0.1, 512 worlds x 8 steps"
+    what: "rsi 1, std 0.1 with `--env.num-envs 512 --num-steps 8` (the same 4,096 samples per iteration in half the env calls)"
     target: dtw
     threshold: 0.05
     budget: 5e6
-    runs: [results/efficiency/runs/worlds512x8-anneal-s0]
-  - name: "heading, annealed recipe"
-    what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98 --anneal-span 0.3 --anneal-to 0.1`"
+    runs: [results/efficiency/runs/worlds512x8-s0]
+  - name: "heading, rsi 1, std 0.1"
+    what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
     target: falls
     threshold: 0.1
     budget: 5e6
-    runs: [results/efficiency/runs/heading-anneal-s0, results/efficiency/runs/heading-anneal-s1,
-           results/efficiency/runs/heading-anneal-s2]
-  - name: "jog, annealed recipe"
-    what: "the annealed recipe on DeepMimic's jog (not tuned on), 10M samples"
+    runs: [results/efficiency/runs/heading-rsi1-std01-s0, results/efficiency/runs/heading-rsi1-std01-s1,
+           results/efficiency/runs/heading-rsi1-std01-s2]
+  - name: "jog, rsi 1, std 0.1"
+    what: "rsi 1, std 0.1 (with the average) on DeepMimic's jog (not tuned on), 10M samples"
     target: dtw
     threshold: 0.08
     budget: 10e6
-    runs: [results/efficiency/runs/jog-anneal-s0]
-  - name: "CMU 35_01, annealed recipe"
-    what: "the annealed recipe on CMU 35_01.bvh (retargeted on load; not tuned on), 10M samples"
+    runs: [results/efficiency/runs/jog-rsi1-std01-s0]
+  - name: "CMU 35_01, rsi 1, std 0.1"
+    what: "rsi 1, std 0.1 (with the average) on CMU 35_01.bvh (retargeted on load; not tuned on), 10M samples"
     target: dtw
     threshold: 0.08
     budget: 10e6
-    runs: [results/efficiency/runs/cmu35-anneal-s0]
+    runs: [results/efficiency/runs/cmu35-rsi1-std01-s0]
   - name: "10M walk-heading, today"
     what: "`--preset walk-heading --max-samples 10000000` on e736905 (before this issue), run back to back with the next row on the same machine: its minutes are the wall-clock comparison"
     target: falls
@@ -93,7 +93,7 @@ settings:
     budget: 10e6
     runs: [results/efficiency/runs/heading10m-today]
   - name: "10M walk-heading, new"
-    what: "the same preset and seed with the annealed recipe, right after"
+    what: "the same preset and seed with rsi 1, std 0.1 and the average, right after"
     target: falls
     threshold: 0.1
     budget: 10e6
