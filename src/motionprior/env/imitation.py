@@ -268,15 +268,13 @@ class ImitationEnv:
         info["bad_states"] = int(bad_np.sum())
         done = (terminated | truncated).cpu().numpy()
         if done.any():
-            self._reset_worlds(np.nonzero(done)[0])
-            obs = obs.clone()
-            obs[torch.as_tensor(done)] = self._observation(self.sim_state())[torch.as_tensor(done)]
+            obs = self.end_episodes(np.nonzero(done)[0], obs)
         return obs, reward, terminated, truncated, info
 
     def end_episodes(self, ids: np.ndarray, obs: torch.Tensor) -> torch.Tensor:
-        """End the episodes of worlds `ids` now, for a reason the env does not see (the
-        trainer's style termination): reset them as a termination would, and return `obs`
-        with their rows the new episodes' first observations."""
+        """End the episodes of worlds `ids` now (the step's own terminations and time-outs,
+        or a reason the env does not see: the trainer's style termination): reset them, and
+        return `obs` with their rows the new episodes' first observations."""
         self._reset_worlds(ids)
         obs = obs.clone()
         t = torch.as_tensor(ids, device=obs.device)
