@@ -98,12 +98,6 @@ def bench_rows(plan: dict, root: Path) -> list[str]:
     return out
 
 
-STAGES = {"physics": "physics (simulator step)", "env": "observations, features, resets",
-          "inference": "policy inference", "windows": "discriminator windows",
-          "rewards": "style scoring, reward mix, returns", "ppo": "PPO update",
-          "disc": "discriminator update"}
-
-
 def profile_rows(plan: dict, root: Path) -> list[str]:
     """Stage shares of an iteration, one column per profiled bench file."""
     files = [b for b in plan.get("bench", []) if "profile" in b]
@@ -118,6 +112,8 @@ def profile_rows(plan: dict, root: Path) -> list[str]:
         if d.get("eval_every") and d.get("evaluation_s"):
             rows["evaluation"] = d["evaluation_s"] / d["eval_every"]
         shares.append(rows)
+    from motionprior.train.trainer import STAGES  # the bench's stages, as it times them
+
     names = {**STAGES, "evaluation": "periodic evaluation (spread over its iterations)"}
     for key, name in names.items():
         cells = [f"{1000 * r[key]:.0f} ({r[key] / sum(r.values()):.0%})" if key in r else "–"

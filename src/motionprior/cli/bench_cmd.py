@@ -198,13 +198,6 @@ def _bench_config(args: TrainBench):
                    torch_threads=args.torch_threads, device=args.device, env=env)
 
 
-STAGE_NAMES = {"physics": "physics (simulator step)",
-               "env": "observations, features, resets",
-               "inference": "policy inference", "windows": "discriminator windows",
-               "rewards": "style scoring, reward mix, returns", "ppo": "PPO update",
-               "disc": "discriminator update"}
-
-
 def bench_train(args: TrainBench) -> int:
     from motionprior.nn import distributed
     from motionprior.train.data import run_library
@@ -227,7 +220,7 @@ def bench_train(args: TrainBench) -> int:
         trainer.iterate()
     start = dict(trainer.timing)
     n = cfg.num_steps * trainer.env.num_envs
-    train_sps, phys_sps, walls = [], [], []
+    train_sps, phys_sps = [], []
     for _ in range(args.iterations):
         with RecordedTargets(trainer.env.backend) as rec:
             tic = time.perf_counter()
@@ -242,7 +235,6 @@ def bench_train(args: TrainBench) -> int:
         phys_sps.append(float(distributed.all_sum(torch.tensor(rec.replay_sps())).item()))
         rec.backend.set_rows(rows)  # training goes on from where it was
         train_sps.append(world * n / wall)
-        walls.append(wall)
     spent = {k: (trainer.timing[k] - start[k]) / args.iterations for k in trainer.timing}
     ratios = [t / p for t, p in zip(train_sps, phys_sps, strict=True)]
     ratio = statistics.median(ratios)
@@ -284,7 +276,9 @@ def _profile_table(spent: dict[str, float], eval_s: float, eval_every: int) -> s
     if eval_every and eval_s:
         rows["evaluation"] = eval_s / eval_every
     total = sum(rows.values())
-    names = {**STAGE_NAMES, "evaluation": f"periodic evaluation (1 per {eval_every} it.)"}
+    from motionprior.train.trainer import STAGES
+
+    names = {**STAGES, "evaluation": f"periodic evaluation (1 per {eval_every} it.)"}
     lines = [f"  {'stage':<40} {'ms/iteration':>12} {'share':>6}"]
     lines += [f"  {names[k]:<40} {1000 * v:>12.1f} {v / total:>6.1%}" for k, v in rows.items()]
     lines.append(f"  {'total':<40} {1000 * total:>12.1f} {1:>6.0%}")
@@ -316,13 +310,14 @@ def _bench_ranks(args: TrainBench) -> int:
     from dataclasses import fields
 
     cores = usable_cores()
+    cfg = _bench_config(args)
+    total = cfg.env.num_envs
     rows = []
     for n in args.nproc:
         if n < 1 or cores % n:
             print(f"motionprior bench: --nproc {n}: use a divisor of the {cores} usable cores",
                   file=sys.stderr)
             return 2
-        total = _bench_config(args).env.num_envs
         if total % n:
             print(f"motionprior bench: --nproc {n}: {total} worlds do not split evenly",
                   file=sys.stderr)
@@ -349,8 +344,7 @@ def _bench_ranks(args: TrainBench) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"{cores} usable cores, one torch thread per rank; load average {load:.2f} (other "
           "processes on these cores lower every column)")
-    cfg = _bench_config(args)
-    print(f"N={cfg.env.num_envs} worlds split over the ranks x {cfg.num_steps} steps x "
+    print(f"N={total} worlds split over the ranks x {cfg.num_steps} steps x "
           f"{args.iterations} iterations, preset {args.preset}; gloo")
     print(f"{'ranks':>6} {'threads/rank':>13} {'training/s':>11} {'physics-only/s':>15} "
           f"{'ratio':>6} {'vs 1 rank':>10}")

@@ -66,9 +66,8 @@ class Playback:
     foot_contact: np.ndarray
 
 
-def _foot_geoms(model: mujoco.MjModel) -> list[int]:
-    return [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{b}_geom")
-            for b in humanoid28.FOOT_BODIES]
+def _geom(model: mujoco.MjModel, name: str) -> int:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
 
 
 def pd_playback(model: mujoco.MjModel, motion: Motion, starts: int, seconds: float,
@@ -79,7 +78,8 @@ def pd_playback(model: mujoco.MjModel, motion: Motion, starts: int, seconds: flo
     compare settings over a short horizon, where today's settings do not yet fall."""
     substeps = int(round(1.0 / (control_hz * model.opt.timestep)))
     steps = int(round(seconds * control_hz))
-    feet, floor = _foot_geoms(model), 0
+    feet = [_geom(model, f"{b}_geom") for b in humanoid28.FOOT_BODIES]
+    floor = _geom(model, "floor")
     dt = 1.0 / control_hz
     pos = np.empty((steps, starts, model.nbody - 1, 3))
     contact = np.zeros((steps, starts, len(feet)), dtype=bool)

@@ -56,11 +56,18 @@ def kl_scale(cfg: TrainConfig, samples: int) -> float:
     return 1.0 - done * (1.0 - cfg.anneal_to)
 
 
-STAGES = ("physics", "env", "inference", "windows", "rewards", "ppo", "disc")
-"""An iteration's stages, as `Trainer.timing` sums them: the simulator's C step; the rest of
-`env.step` (PD targets, observations, features, resets); policy inference (actions, values);
-discriminator windows (each state's features, built into inputs once per rollout); style
-scoring, reward mixing and returns; the PPO update; the discriminator update."""
+STAGES = {"physics": "physics (simulator step)",
+          "env": "observations, features, resets",
+          "inference": "policy inference",
+          "windows": "discriminator windows",
+          "rewards": "style scoring, reward mix, returns",
+          "ppo": "PPO update",
+          "disc": "discriminator update"}
+"""An iteration's stages, as `Trainer.timing` sums them, with what each holds: the
+simulator's C step; the rest of `env.step` (PD targets, observations, features, resets,
+style terminations); policy inference (actions, values); discriminator windows (each state's
+features, built into inputs once per rollout); style scoring, reward mixing and returns; the
+PPO update; the discriminator update."""
 
 RANK_SEED_STRIDE = 10_000
 """Rank r's worlds, action noise and data batches are seeded from seed + r * this (rank 0
