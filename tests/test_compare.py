@@ -26,6 +26,15 @@ def test_parse_budget() -> None:
         parse_budget("soon")
 
 
+def test_the_add_arm_trains_walk_add_without_a_task() -> None:
+    from motionprior.cli.compare_cmd import CompareArgs, run_config
+
+    cfg = run_config("add", "heading", 4, CompareArgs(budget="5M", num_envs=64))
+    assert (cfg.reward, cfg.env.task.name, cfg.seed, cfg.max_samples, cfg.env.num_envs) == (
+        "add", "none", 4, 5_000_000, 64)
+    assert cfg.env.rsi_prob == 1.0 and cfg.disc.grad_penalty == 1.0
+
+
 def test_stats_hand_values() -> None:
     mean, half = mean_ci95([1.0, 2.0, 3.0])
     assert mean == 2.0 and abs(half - 4.303 * 1.0 / 3**0.5) < 1e-9
@@ -262,7 +271,8 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp], task=0.8)
                + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090], task=0.85)
                + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9)
-               + runs("tracking", [v - 0.04 for v in amp]))
+               + runs("tracking", [v - 0.04 for v in amp])
+               + runs("add", [v - 0.03 for v in amp]))
     summary = summarise(results)
     text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
@@ -278,6 +288,8 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     # the baseline is reported beside the changes, never counted as one
     assert ("The tracking baseline (follows the clip frame by frame, no heading task): "
             "tracking (0.0400 m lower") in text
+    assert ("ADD (the tracking reference, its errors weighed by an adversarial differential "
+            "discriminator, no heading task): add (0.0300 m lower") in text
     assert "p = 0.008), resolved. Did not learn to walk at this budget: amp-data." in text
     assert "Interim" not in text
     del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved

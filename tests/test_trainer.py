@@ -45,7 +45,8 @@ def _params(trainer: Trainer) -> list[torch.Tensor]:
 
 
 @pytest.mark.parametrize("preset", ["walk", "walk-heading-adaptive-hierarchical", "walk-tracking",
-                                    "walk-heading-normadv", "walk+ema+style-termination"])
+                                    "walk-add", "walk-heading-normadv",
+                                    "walk+ema+style-termination"])
 def test_resume_is_bit_identical(walk_library, tmp_path: Path, preset: str) -> None:
     name, *extras = preset.split("+")
     cfg = _small(preset_config(name))

@@ -59,11 +59,15 @@ class DiscriminatorConfig:
 class Discriminator(nn.Module):
     """MLP from a (normalised) AMP input to one logit per sample."""
 
-    def __init__(self, in_dim: int, cfg: DiscriminatorConfig | None = None) -> None:
+    def __init__(self, in_dim: int, cfg: DiscriminatorConfig | None = None,
+                 norm: nn.Module | None = None) -> None:
+        """`norm`: the input normaliser (ADD's `MeanAbsNorm`); None: a `RunningNorm` when
+        `cfg.normalize_inputs`, else none."""
         super().__init__()
         self.cfg = cfg or DiscriminatorConfig()
         self.in_dim = in_dim
-        self.norm = RunningNorm(in_dim) if self.cfg.normalize_inputs else None
+        self.norm = norm if norm is not None else (
+            RunningNorm(in_dim) if self.cfg.normalize_inputs else None)
         layers: list[nn.Module] = []
         width = in_dim
         for h in self.cfg.hidden:
@@ -107,7 +111,8 @@ def disc_loss(d_data: Tensor, d_policy: Tensor, loss: Loss) -> Tensor:
 
 
 def gradient_penalty(disc: Discriminator, x_data: Tensor) -> Tensor:
-    """mean_B ||dD/dz||^2 on data samples, with create_graph so it can be minimised.
+    """mean_B ||dD/dz||^2 on data samples (ADD: on the policy's), with create_graph so it can
+    be minimised.
 
     z is the input the MLP sees, i.e. x after the running normaliser (the raw x when
     normalize_inputs is off). This follows MimicKit and IsaacGymEnvs: w_gp's usual 0.1-10 range

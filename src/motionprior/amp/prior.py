@@ -22,6 +22,7 @@ from motionprior.amp.discriminator import (
 )
 from motionprior.amp.replay import ReplayBuffer
 from motionprior.nn import distributed
+from motionprior.nn.normalizer import MeanAbsNorm
 
 DataFn = Callable[[int], list[Tensor]]
 """data_inputs_fn(n) -> one (n, D_in_k) tensor of motion-capture inputs per term, in term order."""
@@ -36,6 +37,11 @@ class StyleTerm:
     """Contribution of this term's reward to r_S; weights of a prior sum to 1."""
     optimizer: torch.optim.Optimizer
     replay: ReplayBuffer
+    differential: bool = False
+    """ADD's term (`amp.differential`): its inputs are differences from the reference and its
+    data the zero vector, so its normaliser (mean |x|) learns from the policy's fresh samples
+    only and the gradient penalty is taken on the policy's samples: at the one data point it
+    would not keep D smooth where the policy is."""
 
     @classmethod
     def build(
@@ -45,12 +51,21 @@ class StyleTerm:
         weight: float = 1.0,
         cfg: DiscriminatorConfig | None = None,
         device: torch.device | str = "cpu",
+        differential: bool = False,
     ) -> StyleTerm:
         cfg = cfg or DiscriminatorConfig()
-        disc = Discriminator(in_dim, cfg).to(device)
+        norm = MeanAbsNorm(in_dim) if differential else None
+        disc = Discriminator(in_dim, cfg, norm).to(device)
         # Plain Adam: weight decay is an explicit L2 term in the loss (see DiscriminatorConfig).
         opt = torch.optim.Adam(disc.parameters(), lr=cfg.lr)
-        return cls(name, disc, weight, opt, ReplayBuffer(in_dim, cfg.replay_size, device))
+        return cls(name, disc, weight, opt, ReplayBuffer(in_dim, cfg.replay_size, device),
+                   differential)
+
+    def observe(self, x: Tensor) -> None:
+        """A rollout's policy inputs: into the replay (and, ADD, into its normaliser)."""
+        if self.differential:
+            self.disc.norm.update(x)
+        self.replay.insert(x)
 
     def reward(self, x: Tensor) -> Tensor:
         cfg = self.disc.cfg
@@ -60,11 +75,11 @@ class StyleTerm:
     def step(self, x_data: Tensor, x_policy: Tensor) -> dict[str, float]:
         """One discriminator gradient step; returns this step's metrics."""
         disc, cfg = self.disc, self.disc.cfg
-        if disc.norm is not None:
+        if disc.norm is not None and not self.differential:
             disc.norm.update(torch.cat([x_data, x_policy]))
         d_data, d_policy = disc(x_data), disc(x_policy)
         loss = disc_loss(d_data, d_policy, cfg.loss)
-        gp = gradient_penalty(disc, x_data)
+        gp = gradient_penalty(disc, x_policy if self.differential else x_data)
         logit_l2 = disc.head.weight.square().sum()
         l2 = sum(w.square().sum() for w in disc.weights())
         total = loss + cfg.grad_penalty * gp + cfg.logit_reg * logit_l2 + cfg.weight_decay * l2
@@ -113,7 +128,7 @@ class AdversarialPrior:
         """Store a rollout's discriminator inputs in each term's replay buffer."""
         self._check(inputs)
         for t, x in zip(self.terms, inputs, strict=True):
-            t.replay.insert(x)
+            t.observe(x)
 
     def update(
         self, data_inputs_fn: DataFn, num_steps: int, generator: torch.Generator | None = None

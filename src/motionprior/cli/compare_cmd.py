@@ -16,17 +16,18 @@ from motionprior.train.config import UNBOUNDED_SAMPLES, TrainConfig
 from motionprior.train.presets import preset_config
 
 VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical",
-            "amp-data")
+            "amp-data", "add")
 
 
 @dataclass(frozen=True)
 class CompareArgs:
     variants: str = "tracking,amp,adaptive,hierarchical"
     """Comma-separated variants: tracking, amp, adaptive, normadv, hierarchical,
-    adaptive-hierarchical, amp-data (amp trained on --dataset)."""
+    adaptive-hierarchical, amp-data (amp trained on --dataset), add (the tracking reference
+    scored by an adversarial differential discriminator)."""
     task: Literal["none", "heading"] = "heading"
     """Task of every AMP run ('heading' is the AMP paper's setting, w_G = w_S = 0.5). The
-    tracking arm has none: its reference fixes the path."""
+    tracking and add arms have none: their reference fixes the path."""
     seeds: int = 3
     """Seeds per variant."""
     first_seed: int = 0
@@ -93,6 +94,7 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
     heading = task == "heading"
     preset = {
         "tracking": "walk-tracking",
+        "add": "walk-add",
         "amp": "walk-heading" if heading else "walk",
         "adaptive": "walk-heading-adaptive",
         "normadv": "walk-heading-normadv",
@@ -100,8 +102,8 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
         "adaptive-hierarchical": "walk-heading-adaptive-hierarchical",
         "amp-data": "walk-heading" if heading else "walk",
     }[variant]
-    # tracking stays on its clip without a task: its reference keeps the clip's heading (as
-    # DeepMimic's does), so a heading command would contradict it
+    # tracking and add stay on their clip without a task: their reference keeps the clip's
+    # heading (as DeepMimic's does), so a heading command would contradict it
     cfg = preset_config(preset)
     minutes, samples = parse_budget(args.budget)
     motion = args.dataset if variant == "amp-data" else args.motion

@@ -133,6 +133,31 @@ def amp_features(state: KinState) -> torch.Tensor:
                      dim=-1)
 
 
+def differential_groups(layout: StateLayout = LAYOUT) -> dict[str, slice]:
+    """The parts of `differential_features`, in order: name -> its columns."""
+    sizes = {"root position": 3, "root rotation": 6, "joint angles": layout.num_dof,
+             "key bodies": 3 * layout.num_key, "root velocities": 6,
+             "joint rates": layout.num_dof}
+    out, start = {}, 0
+    for name, size in sizes.items():
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def differential_features(state: KinState) -> torch.Tensor:
+    """What ADD compares of a state with its time-synchronised reference (groups:
+    `differential_groups`): root position and orientation (tan-norm) in the world, where the
+    reference fixes both; hinge angles; key bodies relative to the root in the root's
+    heading frame (so a heading error counts once, in the orientation); root linear and
+    angular velocity in the world; hinge rates. Its difference is zero exactly when the two
+    states agree on all of them."""
+    n = state.root_pos.shape[0]
+    return torch.cat([state.root_pos, R.tan_norm(state.root_quat), state.joint_pos,
+                      key_bodies_in_heading_frame(state).reshape(n, -1), state.root_lin_vel,
+                      state.root_ang_vel, state.joint_vel], dim=-1)
+
+
 def feature_dim(features, layout: StateLayout = LAYOUT) -> int:
     """Width of a feature function's output for states of `layout`."""
     return features(layout.unpack(torch.zeros(1, layout.dim))).shape[-1]

@@ -221,7 +221,8 @@ class ImitationEnv:
         """Returns (obs, task_reward, terminated, truncated, info). `info` holds the
         pre-reset observation (`final_obs`), the discriminator window ending at the new state
         (`window`, (N, history, layout.dim)), `valid` (False for worlds with a bad state), the
-        tracking reward where enabled, and `bad_states` (count this step)."""
+        tracking reward and the reference's differences (`tracking_delta`) where enabled, and
+        `bad_states` (count this step)."""
         targets = self.targets(actions)
         tic = time.perf_counter()
         self.backend.step(targets)
@@ -253,8 +254,8 @@ class ImitationEnv:
             contact = torch.as_tensor(raw.ground_contact.max(1) > 0, device=self.device)
             fell = fell | contact
         if self.tracking:
-            info["tracking_reward"], off = self.tracking.step(state, raw.xpos, self.ref_clip,
-                                                              self.reference_time())
+            info["tracking_reward"], off, info["tracking_delta"] = self.tracking.step(
+                state, raw.xpos, self.ref_clip, self.reference_time())
             fell = fell | off
         obs = self._observation(state)  # after re-anchoring: next frames as the reward sees them
         terminated = fell | bad

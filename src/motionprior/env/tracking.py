@@ -181,9 +181,11 @@ class Tracking:
         self.tracker.start_com(ids, self._com(sim_bodies), self._com(ref_bodies))
 
     def step(self, state: F.KinState, sim_bodies: np.ndarray, clips: np.ndarray,
-             now: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
-        """After a control step: the imitation reward (N,) and the worlds that fell off their
-        reference (a hand or foot farther than `termination_m`); then re-anchors."""
+             now: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """After a control step: the imitation reward (N,), the worlds that fell off their
+        reference (a hand or foot farther than `termination_m`) and the differences (N, D)
+        of the reference's and the character's `differential_features` (ADD's input); then
+        re-anchors."""
         raw_ref, raw_bodies = self._raw(clips, now)
         ref = self.tracker.anchored(raw_ref)
         com_vel, ref_com_vel = self.tracker.com_velocities(
@@ -192,8 +194,9 @@ class Tracking:
         off = torch.zeros(len(clips), dtype=torch.bool, device=self.device)
         if self.termination_m > 0:
             off = (state.key_pos - ref.key_pos).norm(dim=-1).amax(-1) > self.termination_m
+        delta = F.differential_features(ref) - F.differential_features(state)
         self.tracker.reanchor(state, raw_ref, clips, now)
-        return reward, off
+        return reward, off, delta
 
     def ended(self, clips: np.ndarray, now: np.ndarray) -> torch.Tensor:
         """Worlds whose non-looping clip has ended: a tracked reference ends the episode."""

@@ -48,9 +48,9 @@ def _pooled(groups: list[list[float]]) -> tuple[float, int]:
     return float(sum(np.var(g, ddof=1) * (len(g) - 1) for g in groups) / df), df
 
 
-BASELINES = ("tracking",)
-"""Arms left out of the budget: the tracking baseline imitates frame by frame, with its own
-(much smaller) spread; the budget is that of the AMP arms compared with each other."""
+BASELINES = ("tracking", "add")
+"""Arms left out of the budget: the tracking baseline and ADD imitate frame by frame, with
+their own (much smaller) spread; the budget is that of the AMP arms compared with each other."""
 
 
 def budget(entries: list[dict], key: str, borrowed: list[dict] = ()) -> dict:

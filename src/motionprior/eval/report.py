@@ -265,6 +265,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     jsonio.write(out / "results.json", {"runs": results, "summary": summary,
                                         "playback": playback, "noise": budget})
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
+    # the arms that follow the clip's reference: no heading task
+    imitators = [v for v in ("tracking", "add") if v in args.variants.split(",")]
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
              "Question: can walking pose error be reduced by custom training data or by "
              "changes to AMP (Adaptive, Hierarchical)?", "",
@@ -277,9 +279,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
              f"else its final policy (last.pt). Primary metric: {labels[primary]}. Pose error "
              "is the phase-robust DTW of `motion.pose_error.reference_match` (evaluator 2), in "
              "the heading frame unless marked 'world axes'.",
-             *(["The tracking arm imitates the clip without a task (its reference fixes the "
-                "path); its one evaluation is both."]
-               if "tracking" in args.variants and args.task == "heading" else []),
+             *([f"The {imitators[0]} arm imitates the clip without a task (its reference "
+                "fixes the path); its one evaluation is both." if len(imitators) == 1 else
+                "The tracking and add arms imitate the clip without a task (their reference "
+                "fixes the path); their one evaluation is both."]
+               if imitators and args.task == "heading" else []),
              *([f"Evaluation references: training clip {args.motion}; "
                 + ", ".join(f"{reference_name(r)}" + (" (primary)" if i == 0 else "")
                             for i, r in enumerate(references)) + "."] if references else []),

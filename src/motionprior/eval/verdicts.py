@@ -40,7 +40,8 @@ def is_real(v: dict) -> bool:
 
 
 CHANGES = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv")
-"""The arms that change AMP itself (amp-data changes its data, tracking is the baseline)."""
+"""The arms that change AMP itself (amp-data changes its data, tracking is the baseline,
+add a tracking method)."""
 
 
 def _difference(v: dict) -> tuple[str, str]:
@@ -101,10 +102,12 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     if higher:
         text.append("Resolved as higher than amp: "
                     + "; ".join(_against(v, summary[v]) for v in higher) + ".")
-    # the custom data, then what frame-by-frame imitation reaches; neither counts as a change
+    # the custom data, then what frame-by-frame imitation reaches; none counts as a change
     for variant, lead in (("amp-data", "The custom data"),
                           ("tracking", "The tracking baseline (follows the clip frame by frame, "
-                                       "no heading task)")):
+                                       "no heading task)"),
+                          ("add", "ADD (the tracking reference, its errors weighed by an "
+                                  "adversarial differential discriminator, no heading task)")):
         if "vs_amp" in summary.get(variant, {}):
             e = summary[variant]
             text.append(f"{lead}: {_against(variant, e)}, "

@@ -60,3 +60,45 @@ class RunningNorm(nn.Module):
 
     def extra_repr(self) -> str:
         return f"shape={self.shape}, clip={self.clip}"
+
+
+class MeanAbsNorm(nn.Module):
+    """Scales each dimension by its running mean absolute value: ``x / max(mean|x|, floor)``,
+    clipped to +- `clip`. ADD's normaliser of differences (MimicKit's `DiffNormalizer`): a
+    difference has no useful mean to subtract, and zero must stay exactly zero, the one
+    point the discriminator calls real. ``update`` is explicit, as in `RunningNorm`."""
+
+    mean_abs: torch.Tensor
+    count: torch.Tensor
+
+    def __init__(self, shape: int | tuple[int, ...], clip: float = float("inf"),
+                 floor: float = 1e-4):
+        super().__init__()
+        shape = (shape,) if isinstance(shape, int) else tuple(shape)
+        self.shape, self.clip, self.floor = shape, clip, floor
+        self.frozen = False
+        # start at 1 so that an un-updated normaliser is the identity
+        self.register_buffer("mean_abs", torch.ones(shape, dtype=torch.float64))
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """Merge the mean |x| of a batch of shape ``(..., *shape)`` (every rank's rows)."""
+        if self.frozen:
+            return
+        x = x.reshape(-1, *self.shape).to(self.mean_abs.device, torch.float64)
+        if x.shape[0] == 0 and not distributed.active():
+            return
+        n, batch_mean, _ = distributed.moments(x.abs())
+        if n == 0:
+            return
+        total = self.count + n  # (the first batch replaces the identity's ones)
+        self.mean_abs += (batch_mean - self.mean_abs) * (n / total)
+        self.count.copy_(total)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        scale = self.mean_abs.clamp_min(self.floor).to(x.dtype)
+        return (x / scale).clamp(-self.clip, self.clip)
+
+    def extra_repr(self) -> str:
+        return f"shape={self.shape}, clip={self.clip}"

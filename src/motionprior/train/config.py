@@ -50,9 +50,11 @@ class TrainConfig:
     """A single clip file (your capture): put its lowest foot point on the floor, once for the
     clip ('clip', flight phases stay) or in every frame ('frame'), as `motion convert --ground`
     does. A manifest grounds per clip itself."""
-    reward: Literal["amp", "tracking"] = "amp"
-    """Style source: 'amp' (adversarial motion prior) or 'tracking' (DeepMimic-style reward
-    against the time-synchronised reference: the Tracking baseline)."""
+    reward: Literal["amp", "tracking", "add"] = "amp"
+    """Style source: 'amp' (adversarial motion prior), 'tracking' (DeepMimic-style reward
+    against the time-synchronised reference: the Tracking baseline) or 'add' (the same
+    reference, its differences from the character scored by an adversarial differential
+    discriminator, `amp.differential`; `disc` configures it)."""
     variant: Literal["amp", "hierarchical"] = "amp"
     """Discriminators: 'amp' (one, on s_t, s_t+1) or 'hierarchical' (local + global window)."""
     global_window: int = 10
@@ -141,9 +143,11 @@ class TrainConfig:
                              f"{self.anneal_span} and {self.anneal_to}")
         if self.style_termination < 0 or self.style_termination_steps < 1:
             raise ValueError("style_termination must be >= 0 and style_termination_steps >= 1")
+        if self.style_termination and self.reward != "amp":
+            raise ValueError(f"style_termination needs reward 'amp' (its discriminators score "
+                             f"the style), got reward {self.reward!r}")
         if not 0.0 <= self.final_span < 1.0:
             raise ValueError(f"final_span must be in [0, 1), got {self.final_span}")
-
 
 
 def config_to_yaml(cfg: TrainConfig) -> str:

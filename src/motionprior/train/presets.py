@@ -42,6 +42,12 @@ def _tracking() -> TrainConfig:
                    ppo=replace(cfg.ppo, gamma=0.95, init_std=0.1))
 
 
+def _add() -> TrainConfig:
+    # the tracking baseline's env, PPO and budget; only the reward differs (amp.differential)
+    cfg = _tracking()
+    return replace(cfg, reward="add", disc=replace(cfg.disc, grad_penalty=1.0))
+
+
 PRESETS: dict[str, tuple[str, Callable[[], TrainConfig]]] = {
     "walk": ("AMP, pure style on the DeepMimic walk, 10M samples (30-60 min on 2 CPU cores):"
              " the budget where the repo's walks stopped falling and reached 0.05 m",
@@ -50,6 +56,8 @@ PRESETS: dict[str, tuple[str, Callable[[], TrainConfig]]] = {
                   _ship),
     "walk-heading": ("AMP with the target-heading task (w_G = w_S = 0.5)", lambda: _amp(True)),
     "walk-tracking": ("DeepMimic-style tracking baseline (no discriminator)", _tracking),
+    "walk-add": ("ADD: the tracking baseline's reference, its differences scored by an "
+                 "adversarial differential discriminator", _add),
     "walk-hierarchical": ("Hierarchical AMP (local + global discriminators), pure style",
                           lambda: _amp(False, "hierarchical")),
     "walk-heading-adaptive": ("Adaptive AMP: task/style weight alpha from relative losses",

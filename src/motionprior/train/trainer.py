@@ -15,9 +15,11 @@ import torch
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 
 from motionprior.amp.demo import data_windows
+from motionprior.amp.differential import group_sensitivity, zero_data
 from motionprior.amp.inputs import StyleInput, hierarchical, plain_amp, rollout_inputs
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.amp.weighting import Weighting, make_weighting
+from motionprior.env.features import differential_features, differential_groups, feature_dim
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import task_has_reward
 from motionprior.motion.library import MotionLibrary
@@ -40,10 +42,21 @@ def weighting_for(cfg: TrainConfig) -> Weighting:
 
 def run_env_config(cfg: TrainConfig) -> EnvConfig:
     """The env a run implies (for training, evaluation, export and the viewers): its
-    discriminators' window as the state history, and the tracking reward for tracking runs."""
+    discriminators' window as the state history, and the tracked reference for tracking and
+    ADD runs."""
     inputs = style_inputs(cfg) if cfg.reward == "amp" else []
     history = max([s.window for s in inputs] + [2])
-    return replace(cfg.env, history=history, tracking=cfg.reward == "tracking")
+    return replace(cfg.env, history=history, tracking=cfg.reward in ("tracking", "add"))
+
+
+def build_prior(cfg: TrainConfig, device: torch.device) -> AdversarialPrior | None:
+    """The run's discriminators: AMP's style terms, ADD's one differential term, or none
+    (the tracking baseline)."""
+    if cfg.reward == "add":
+        return AdversarialPrior([StyleTerm.build("add", feature_dim(differential_features),
+                                                 1.0, cfg.disc, device, differential=True)])
+    return AdversarialPrior([StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, device)
+                             for s in style_inputs(cfg)]) if cfg.reward == "amp" else None
 
 
 def kl_scale(cfg: TrainConfig, samples: int) -> float:
@@ -97,9 +110,7 @@ class Trainer:
         self.ppo = PPO(cfg.ppo, self.env.num_obs, self.env.num_actions, env_cfg.num_envs,
                        cfg.num_steps, self.device, torch.Generator().manual_seed(seed + 2),
                        self.weighting.channel_weights)
-        self.prior = AdversarialPrior([
-            StyleTerm.build(s.name, s.dim(), s.weight, cfg.disc, self.device)
-            for s in self.inputs]) if self.inputs else None
+        self.prior = build_prior(cfg, self.device)
         distributed.broadcast_module(self.ppo.policy)
         # the evaluated and exported policy: an average of the weights over recent updates
         self.ema = (AveragedModel(self.ppo.policy, use_buffers=True,
@@ -119,13 +130,16 @@ class Trainer:
         self._valid = torch.zeros(t, n, dtype=torch.bool, device=dev)
         self._task_r = torch.zeros(t, n, device=dev)
         self._track_r = torch.zeros(t, n, device=dev)
+        # ADD: the rollout's differences from the reference, its discriminator's inputs
+        self._delta = (torch.zeros(t, n, self.prior.terms[0].disc.in_dim, device=dev)
+                       if cfg.reward == "add" else None)
         self.iteration = 0
         self.samples = 0
         self.obs = self.env.reset()
         self.timing = dict.fromkeys(STAGES, 0.0)  # seconds per stage, summed over iterations
         self._episode_len: list[float] = []
         self._ep_steps = torch.zeros(n, device=dev)
-        self.style_cut = bool(cfg.style_termination) and self.prior is not None
+        self.style_cut = bool(cfg.style_termination) and bool(self.inputs)
         self._low_style = torch.zeros(n, dtype=torch.long, device=dev)  # steps in a row
         self._style_cuts = 0
 
@@ -163,6 +177,8 @@ class Trainer:
             self._task_r[step] = task_r
             if "tracking_reward" in info:
                 self._track_r[step] = info["tracking_reward"]
+            if self._delta is not None:
+                self._delta[step] = info["tracking_delta"]
             self._ep_steps += 1
             if done.any():
                 finished.append(self._ep_steps[done].clone())
@@ -177,8 +193,9 @@ class Trainer:
         # windows only) after the PPO update
         t0 = tic()
         base = torch.cat(bases)
-        self._inputs = [rollout_inputs(s, base, self._base_row, self._start, self._states)
-                        for s in self.inputs]
+        self._inputs = ([self._delta] if self._delta is not None else
+                        [rollout_inputs(s, base, self._base_row, self._start, self._states)
+                         for s in self.inputs])
         policy_inputs = [x.flatten(0, 1) for x in self._inputs]
         t1 = tic()
         metrics = self._rewards(policy_inputs)
@@ -199,6 +216,10 @@ class Trainer:
             self.prior.observe_policy([x[valid] for x in policy_inputs])
             metrics.update({f"disc/{k}": v for k, v in self.prior.update(
                 self._data_inputs, cfg.disc.steps_per_iter, self.generator).items()})
+            if self._delta is not None:  # the weights ADD's D puts on each feature group
+                metrics.update({f"add/weight/{g}": v for g, v in group_sensitivity(
+                    self.prior.terms[0], policy_inputs[0][valid],
+                    differential_groups()).items()})
         t4 = tic()
         spent["windows"] += t1 - t0
         spent["rewards"] += t2 - t1
@@ -241,6 +262,8 @@ class Trainer:
         return self.env.end_episodes(ids, obs), term | cut
 
     def _data_inputs(self, n: int) -> list[torch.Tensor]:
+        if self._delta is not None:  # ADD: no difference from the reference
+            return [zero_data(n, self._delta.shape[-1], self.device)]
         h = self.env.history.shape[1]
         w = data_windows(self.env.library, n, h, self.env.dt, self.generator, self.device)
         return [s(w) for s in self.inputs]
