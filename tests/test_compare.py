@@ -7,11 +7,23 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from motionprior.cli.compare_cmd import parse_budget
-from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
+from motionprior.eval.stats import (
+    bootstrap_ci95,
+    hedges_g,
+    holm,
+    interquartile_mean,
+    mean_ci95,
+    permutation_count,
+    permutation_p,
+    t_critical,
+    welch_diff_ci95,
+    welch_p,
+)
 
 CLI = [sys.executable, "-m", "motionprior.cli.main", "compare"]
 
@@ -37,17 +49,35 @@ def test_the_add_arm_trains_walk_add_without_a_task() -> None:
 
 def test_stats_hand_values() -> None:
     mean, half = mean_ci95([1.0, 2.0, 3.0])
-    assert mean == 2.0 and abs(half - 4.303 * 1.0 / 3**0.5) < 1e-9
+    # t(0.975, 2) = 4.302653 (tables); the old table's value for df 11 was df 12's 2.179
+    assert mean == 2.0 and half == pytest.approx(4.302653 / 3**0.5, rel=1e-6)
+    assert t_critical(11) == pytest.approx(2.200985, rel=1e-6)
     assert permutation_p([1.0, 2.0], [10.0, 11.0]) == pytest.approx(2 / 6)
     assert permutation_p([1.0, 1.0], [1.0, 1.0]) == 1.0
-    # Welch: va = 1/3, vb = 5/12, se = sqrt(3/4); df = 4.96 -> 4 (t 2.776)
+    # Welch: va = 1/3, vb = 5/12, se = sqrt(3/4); df = 4.959 (not floored to 4): t 2.576958
     diff, half = welch_diff_ci95([1.0, 2.0, 3.0], [2.0, 3.0, 4.0, 5.0])
-    assert diff == -1.5 and half == pytest.approx(2.776 * 0.75**0.5)
+    assert diff == -1.5 and half == pytest.approx(2.576958 * 0.75**0.5, rel=1e-6)
     # Hedges: pooled sd sqrt((2 + 5) / 5), d = -1.5 / 1.1832, J = 1 - 3 / 19
     assert hedges_g([1.0, 2.0, 3.0], [2.0, 3.0, 4.0, 5.0]) == pytest.approx(
         -1.5 / (7 / 5) ** 0.5 * (1 - 3 / 19))
     assert permutation_p([1.0, 2.0, 3.0, 4.0, 5.0], [6.0, 7.0, 8.0, 9.0, 10.0]) == \
         pytest.approx(2 / 252)
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert interquartile_mean([1.0, 2.0, 3.0, 4.0, 100.0]) == 3.0
+
+
+def test_permutation_test_is_exact_while_small_and_randomised_beyond() -> None:
+    assert permutation_count(8, 8) == (12_870, True)
+    assert permutation_count(15, 15) == (100_000, False)
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(0.0, 1.0, 15), rng.normal(1.5, 1.0, 15)
+    p = permutation_p(list(a), list(b))  # 1.6e8 relabellings: finishes only by sampling
+    assert 0 < p < 1e-3 and p == permutation_p(list(a), list(b))  # seeded
+    # the same data's Welch p agrees in order of magnitude
+    assert welch_p(list(a), list(b)) < 1e-3
+    mean, low, high = bootstrap_ci95(list(a))
+    assert low < mean < high and high - low == pytest.approx(2 * 1.96 * a.std() / 15**0.5,
+                                                             rel=0.25)
 
 
 @pytest.mark.slow
@@ -195,8 +225,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "0.050 [0.000, 0.685]" in rows["amp"]
     assert rows["amp"].endswith("| 1,000 | 1 |")  # samples and training minutes per run
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
-    # tracking - amp = 0.196 m; Welch: se = sqrt(0.005/2 + 0.000072/2) = 0.05036, t 12.706
-    assert "0.1960 m higher than amp (95% CI -0.4439 to +0.8359 m), p = 0.333" in text
+    # tracking - amp = 0.196 m; Welch: se = sqrt(0.005/2 + 0.000072/2) = 0.05036,
+    # df = se^4 / (va^2 + vb^2) = 1.029, t(0.975, 1.029) = 11.896 (df 1 would be 12.706)
+    assert "0.1960 m higher than amp (95% CI -0.4031 to +0.7951 m), p = 0.333" in text
     assert "not distinguishable from amp" in against["tracking"]
     assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
     assert ("Commits of the runs: abcdef0, abcdef0 (dirty); machines: 2 cores, Test CPU @ 2GHz; "

@@ -1,51 +1,88 @@
-"""Small-sample statistics for comparisons over seeds (no SciPy needed)."""
+"""Statistics for comparisons over seeds, on SciPy: Student-t and Welch intervals with exact
+(fractional) degrees of freedom, the permutation test (exact while the relabellings are few,
+else randomised with a stated count), the bootstrap, Hedges' g and Holm's correction."""
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
+from scipy import stats
 
-# Two-sided 95% Student-t critical values by degrees of freedom.
-_T975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306,
-         9: 2.262, 10: 2.228, 12: 2.179, 15: 2.131, 20: 2.086, 30: 2.042}
+PERMUTATIONS = 100_000
+"""The permutation test enumerates every relabelling while there are at most this many
+(e.g. 8 vs 8 seeds: 12,870), and draws this many at random beyond (15 vs 15: 1.6e8)."""
+
+BOOTSTRAP = 10_000
+"""Bootstrap resamples of each interval."""
 
 
-def t_critical(df: int) -> float:
-    if df in _T975:
-        return _T975[df]
-    keys = sorted(_T975)
-    for k in keys:
-        if k > df:
-            return _T975[k]
-    return 1.96
+def _finite(values) -> np.ndarray:
+    x = np.asarray(list(values), dtype=np.float64)
+    return x[np.isfinite(x)]
+
+
+def t_critical(df: float, level: float = 0.95) -> float:
+    """Two-sided Student-t critical value at `df` degrees of freedom (any positive real)."""
+    return float(stats.t.ppf(0.5 + level / 2, df))
 
 
 def mean_ci95(values: list[float]) -> tuple[float, float]:
     """Mean and the half-width of its 95% t-interval (nan half-width for one value)."""
-    x = np.asarray([v for v in values if math.isfinite(v)], dtype=np.float64)
+    x = _finite(values)
     if len(x) == 0:
         return float("nan"), float("nan")
     if len(x) == 1:
         return float(x[0]), float("nan")
-    return float(x.mean()), float(t_critical(len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
+    return float(x.mean()), t_critical(len(x) - 1) * float(x.std(ddof=1)) / math.sqrt(len(x))
 
 
-def permutation_p(a: list[float], b: list[float]) -> float:
-    """Exact two-sided permutation test of equal means (all relabellings of the pooled
-    values). With 2-3 seeds per arm the smallest reachable p is 1/3 to 1/10."""
-    a_arr, b_arr = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-    pooled = np.concatenate([a_arr, b_arr])
-    observed = abs(a_arr.mean() - b_arr.mean())
-    n, count, total = len(a_arr), 0, 0
-    for idx in itertools.combinations(range(len(pooled)), n):
-        mask = np.zeros(len(pooled), dtype=bool)
-        mask[list(idx)] = True
-        diff = abs(pooled[mask].mean() - pooled[~mask].mean())
-        count += diff >= observed - 1e-12
-        total += 1
-    return count / total
+def bootstrap_ci95(values: list[float], seed: int = 0) -> tuple[float, float, float]:
+    """Mean and its 95% percentile-bootstrap interval (low, high) over the values (e.g.
+    seeds); nan bounds with fewer than 2 values or no spread."""
+    x = _finite(values)
+    if len(x) == 0:
+        return float("nan"), float("nan"), float("nan")
+    if len(x) < 2 or np.ptp(x) == 0:
+        return float(x.mean()), float("nan"), float("nan")
+    res = stats.bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=BOOTSTRAP,
+                          method="percentile", rng=np.random.default_rng(seed))
+    return float(x.mean()), float(res.confidence_interval.low), float(
+        res.confidence_interval.high)
+
+
+def interquartile_mean(values: list[float]) -> float:
+    """Mean of the middle 50 % of the values (scipy's trim_mean at 0.25): robust to a seed
+    that failed or excelled by chance."""
+    x = _finite(values)
+    return float(stats.trim_mean(x, 0.25)) if len(x) else float("nan")
+
+
+def _mean_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(a, axis=axis) - np.mean(b, axis=axis)
+
+
+def permutation_p(a: list[float], b: list[float], seed: int = 0) -> float:
+    """Two-sided permutation test of equal means of two independent samples: exact over all
+    relabellings while they number at most PERMUTATIONS, else PERMUTATIONS random ones
+    (`permutation_count` says which). With 3 seeds per arm the smallest p is 0.1."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if min(len(x), len(y)) == 1:  # (SciPy needs 2 a side) n + m relabellings: enumerate
+        one, rest = (x, y) if len(x) == 1 else (y, x)
+        pooled = np.concatenate([one, rest])
+        diffs = np.array([abs(v - np.delete(pooled, i).mean()) for i, v in enumerate(pooled)])
+        observed = abs(one[0] - rest.mean())
+        return float(np.mean(diffs >= observed * (1 - 1e-12)))
+    res = stats.permutation_test((x, y), _mean_diff, permutation_type="independent",
+                                 vectorized=True, n_resamples=PERMUTATIONS,
+                                 alternative="two-sided", rng=np.random.default_rng(seed))
+    return float(res.pvalue)
+
+
+def permutation_count(n: int, m: int) -> tuple[int, bool]:
+    """(relabellings the test uses, whether that is all of them) for n vs m values."""
+    total = math.comb(n + m, n)
+    return (total, True) if total <= PERMUTATIONS else (PERMUTATIONS, False)
 
 
 def welch_diff_ci95(a: list[float], b: list[float]) -> tuple[float, float]:
@@ -55,13 +92,17 @@ def welch_diff_ci95(a: list[float], b: list[float]) -> tuple[float, float]:
     diff = float(x.mean() - y.mean())
     if len(x) < 2 or len(y) < 2:
         return diff, float("nan")
-    va, vb = x.var(ddof=1) / len(x), y.var(ddof=1) / len(y)
-    se2 = va + vb
-    if se2 == 0:
+    if x.var() == 0 and y.var() == 0:
         return diff, 0.0
-    df = se2**2 / (va**2 / (len(x) - 1) + vb**2 / (len(y) - 1))
-    # floor to whole degrees (conservative), but not an exact 4 computed as 3.9999999
-    return diff, float(t_critical(max(1, int(df + 1e-9))) * math.sqrt(se2))
+    ci = stats.ttest_ind(x, y, equal_var=False).confidence_interval(0.95)
+    return diff, float(ci.high - ci.low) / 2
+
+
+def welch_p(a: list[float], b: list[float]) -> float:
+    """Two-sided p of Welch's t-test (nan with fewer than 2 values a side)."""
+    if len(a) < 2 or len(b) < 2:
+        return float("nan")
+    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
 
 
 def hedges_g(a: list[float], b: list[float]) -> float:
@@ -75,3 +116,15 @@ def hedges_g(a: list[float], b: list[float]) -> float:
     if pooled == 0:
         return float("nan")
     return float((x.mean() - y.mean()) / pooled * (1 - 3 / (4 * (n + m) - 9)))
+
+
+def holm(pvalues: list[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error), in the input order: the k-th
+    smallest of m is multiplied by m - k + 1, then made non-decreasing, capped at 1."""
+    p = np.asarray(pvalues, dtype=np.float64)
+    order = np.argsort(p, kind="stable")
+    m = len(p)
+    adjusted = np.minimum(1.0, np.maximum.accumulate(p[order] * (m - np.arange(m))))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out.tolist()
