@@ -20,26 +20,25 @@ from pathlib import Path
 
 import yaml
 
-DTW = "eval/dtw_pose_error_m"  # world axes, against the training clip (samples-to-0.05's)
-HEADING = "eval/dtw_local_pose_error_m"  # the same, heading frame
+WORLD = "dtw_pose_error_m"  # world axes, against the training clip (samples-to-0.05's)
+HEADING = "dtw_local_pose_error_m"  # the same in the heading frame: the study's measure
 LAST = 10
 
 
 def evaluations(run: Path, prefix: str = "eval/") -> list[dict]:
     rows = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
-    return [r for r in rows if prefix + "dtw_pose_error_m" in r]
+    return [r for r in rows if prefix + WORLD in r]
 
 
-def first(evals: list[dict], ok, prefix: str = "eval/") -> int | None:
-    hit = next((r for r in evals if ok(r[prefix + "dtw_pose_error_m"],
-                                        r[prefix + "fall_rate"])), None)
+def first(evals: list[dict], ok, prefix: str = "eval/", key: str = WORLD) -> int | None:
+    hit = next((r for r in evals if ok(r[prefix + key], r[prefix + "fall_rate"])), None)
     return hit["samples"] if hit else None
 
 
-def spread(evals: list[dict], prefix: str = "eval/") -> float | None:
-    if len(evals) < LAST:
+def spread(evals: list[dict], prefix: str = "eval/", key: str = WORLD) -> float | None:
+    if len(evals) < LAST or any(prefix + key not in r for r in evals[-LAST:]):
         return None
-    last = [r[prefix + "dtw_pose_error_m"] for r in evals[-LAST:]]
+    last = [r[prefix + key] for r in evals[-LAST:]]
     return max(last) - min(last)
 
 
@@ -57,27 +56,31 @@ def run_row(setting: dict, run: Path) -> list[str]:
     end = evals[-1]["samples"] if evals else 0
     budget = float(setting["budget"])
     target = setting["target"]
-    if target == "dtw":
-        meet = first(evals, lambda d, f: d <= setting["threshold"] and f == 0)
-    else:  # falls: the fall rate at or below the threshold
-        meet = first(evals, lambda d, f: f <= setting["threshold"])
-    no_fall = first(evals, lambda d, f: f == 0)
-    # the same target in the heading frame (per-frame yaw removed): a walk that curves is
-    # not penalised for its direction
-    scored = target == "dtw" and all(HEADING in r for r in evals)  # evaluator 1: none
-    heading = next((r["samples"] for r in evals if r[HEADING] <= setting["threshold"]
-                    and r["eval/fall_rate"] == 0), None) if scored else None
-    within = [r[DTW] for r in evals if r["samples"] <= budget and r["eval/fall_rate"] == 0]
+    # evaluator 1 (before issue 29) scored world axes only
+    scored = all("eval/" + HEADING in r for r in evals)
+    key = HEADING if scored else WORLD
+
+    def meets(k: str) -> int | None:
+        if target == "dtw":
+            return first(evals, lambda d, f: d <= setting["threshold"] and f == 0, key=k)
+        return first(evals, lambda d, f: f <= setting["threshold"], key=k)  # falls
+
+    meet = meets(HEADING) if scored else None
+    world = meets(WORLD)
+    within = [r["eval/" + key] for r in evals
+              if r["samples"] <= budget and r["eval/fall_rate"] == 0]
     trained = evaluations(run, "eval_trained/")
     prov = json.loads((run / "provenance.json").read_text())["segments"]
     minutes = sum(s["wall_s"] for s in prov) / 60
     met = meet is not None and meet <= budget
     return [setting["name"], Path(str(cfg["motion"])).stem.removeprefix("humanoid3d_"),
-            str(cfg["seed"]), _m(meet, end) + (" ✓" if met else ""),
-            (_m(heading, end) if scored else "–"), _m(no_fall, end),
-            _f(min(within) if within else None), _f(spread(evals)),
-            _f(spread(trained, "eval_trained/")), f"{end / 1e6:.1f}M", f"{minutes:.0f}",
-            prov[0]["commit"][:7]]
+            str(cfg["seed"]), (_m(meet, end) + (" ✓" if met else "")) if scored else "–",
+            _m(world, end) + (" ✓" if world is not None and world <= budget else ""),
+            _m(first(evals, lambda d, f: f == 0), end),
+            _f(min(within) if within else None) + ("" if scored else " (world)"),
+            _f(spread(evals, key=HEADING)), _f(spread(evals)),
+            _f(spread(trained, "eval_trained/", HEADING)), f"{end / 1e6:.1f}M",
+            f"{minutes:.0f}", prov[0]["commit"][:7]]
 
 
 def _target(s: dict) -> str:
@@ -139,9 +142,10 @@ def physics_rows(plan: dict, root: Path) -> list[str]:
 
 
 def report(plan: dict, root: Path) -> str:
-    head = ["setting", "clip", "seed", "samples to target", "samples to it, heading frame",
-            "first no-fall evaluation",
+    head = ["setting", "clip", "seed", "samples to target (heading frame)",
+            "samples to it, world axes", "first no-fall evaluation",
             "best no-fall DTW within budget (m)", f"last-{LAST} spread (m)",
+            f"last-{LAST} spread, world axes (m)",
             f"last-{LAST} spread, trained weights (m)", "samples run", "minutes", "commit"]
     lines = [plan["title"], "", plan["intro"].strip(), "",
              "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]

@@ -4,9 +4,11 @@ intro: |
   `results/efficiency/plan.yaml`, by `python scripts/efficiency_report.py`. Periodic
   evaluations: 8 episodes of at most 10 s from seeded random reference times (selection seed
   100), every 25 iterations (102,400 samples); DTW is `motion.pose_error.reference_match`
-  against the training clip, world axes (evaluator 2; the targets' measure), and, in one
-  column, the heading frame. "Spread" is max - min of the last 10 periodic evaluations'
-  world-axes DTW.
+  against the training clip (evaluator 2), in the heading frame, the measurement issue's
+  calibrated yardstick (as in `results/compare`: per-frame yaw removed, so a walk that holds
+  a slightly different course than the clip is not scored for its course), and in world axes
+  beside it. "Spread" is max - min of the last 10 periodic evaluations' DTW. Evaluator-1 runs
+  (before issue 29) have world axes only.
 bench:
   - what: "bench train, preset walk (256 worlds x 16 steps)"
     label: "e736905, before this issue (its bench: 1 warm-up, 6 iterations, one replay)"
