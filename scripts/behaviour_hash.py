@@ -3,7 +3,7 @@
     python scripts/behaviour_hash.py
 
 Prints one line per configuration (plain AMP; hierarchical + adaptive on the heading task;
-tracking): a refactor that claims no change of behaviour must leave every hash as it was.
+tracking; ADD): a refactor that claims no change of behaviour must leave every hash as it was.
 Recorded before issue 10's refactor (commit 4af625d) and after it: c0da4a47eb9f4472,
 c3cf43f2e36bae82, 2d46f3b317a14483. Issue 12 kept the first (PPO's reward channels are
 bit-identical for one channel) and changed the other two by design (the relative-loss
@@ -11,7 +11,10 @@ adaptive rule; the re-anchored DeepMimic tracking): a84326a74e98810e, 1c9c057b98
 The tracking reward then moved from the DeepMimic paper's equations to its code's
 (env/rewards.py): 8e7a2d10b781f95d; and its reference stopped turning to the character's
 heading at each cycle (issue 12, DeepMimic's sync_char_root_rot false): 4f065c3034ae840e.
-Distributed training (issue 15) left all three unchanged on one process.
+Distributed training (issue 15) left all three unchanged on one process, and so did issue
+31's exact speed-ups and issue 32's ADD code. Issue 31's new defaults (reference-state resets
+only, initial std 0.1) changed all three by design: eafb5a5be014470c, 4a348a0204752c41,
+ceae9d3b1460bbd9; ADD (issue 32, the fourth line) starts at 67ce5af8c0d71c63.
 """
 
 from __future__ import annotations
@@ -48,5 +51,5 @@ def run(variant: str, task: str, rule: str, reward: str = "amp") -> tuple[str, f
 
 if __name__ == "__main__":
     for args in [("amp", "none", "fixed"), ("hierarchical", "heading", "adaptive"),
-                 ("amp", "none", "fixed", "tracking")]:
+                 ("amp", "none", "fixed", "tracking"), ("amp", "none", "fixed", "add")]:
         print(*args, *run(*args))

@@ -291,7 +291,7 @@ def test_bench_train_reports_both_rates_and_the_profile(capsys):
             if line.strip().endswith("%") and line.startswith("  ") and "shares" not in line]
     names = [" ".join(r[:-2]) for r in rows]
     assert "PPO update" in names and "physics (simulator step)" in names
-    assert any(n.startswith("periodic evaluation (1 per 50") for n in names)
+    assert any(n.startswith("periodic evaluation (1 per 25") for n in names)  # eval_every
     shares = [float(r[-1].rstrip("%")) for r in rows[:-1]]
     assert sum(shares) == pytest.approx(100, abs=0.6) and all(x > 0 for x in shares)
     ms = [float(r[-2]) for r in rows]

@@ -15,7 +15,7 @@ import torch
 from motionprior.amp.discriminator import DiscriminatorConfig
 from motionprior.amp.prior import AdversarialPrior, StyleTerm
 from motionprior.rl.ppo import PPO, PPOConfig
-from motionprior.train.checkpoint import export_policy, load_checkpoint
+from motionprior.train.checkpoint import deployed_weights, export_policy, load_checkpoint
 from motionprior.train.config import TrainConfig
 from motionprior.train.data import build_library
 from motionprior.train.evaluation import evaluate_checkpoint
@@ -396,9 +396,10 @@ def test_final_policies_are_kept_evenly_over_the_budgets_last_span(walk_library,
     kept = final_policies(tmp_path / "run")
     samples = [load_checkpoint(p)["trainer"]["samples"] for p in kept]
     assert samples == [384, 512, 640]
-    last = load_checkpoint(tmp_path / "run" / "last.pt")["trainer"]["ppo"]["policy"]
+    last = deployed_weights(load_checkpoint(tmp_path / "run" / "last.pt"))  # the average
     final = load_checkpoint(kept[-1])
     assert final["format"] == "motionprior-policy"
+    assert cfg.policy_ema and "ema" in load_checkpoint(tmp_path / "run" / "last.pt")["trainer"]
     for k, v in last.items():
         assert torch.equal(v, final["trainer"]["ppo"]["policy"][k])
     assert final_marks(replace(cfg, final_checkpoints=1)) == []

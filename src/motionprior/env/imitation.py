@@ -45,8 +45,10 @@ class EnvConfig:
     default warp device: the GPU when there is one; `pip install motionprior[gpu]`)."""
     episode_s: float = 10.0
     """Episode length before a time-out (seconds)."""
-    rsi_prob: float = 0.5
-    """Probability of a reference-state reset (random clip and time); else the default pose."""
+    rsi_prob: float = 1.0
+    """Probability of a reference-state reset (random clip and time); else the default pose.
+    1.0 (with init_std 0.1) stood the walk up in about half the samples of 0.5
+    (results/efficiency)."""
     termination_height: float = 0.3
     """Root height below which an episode terminates."""
     early_termination: bool = True

@@ -71,9 +71,11 @@ class PPOConfig:
     """Hidden layer sizes of the value MLP."""
     activation: Activation = "elu"
     """Hidden activation of both MLPs."""
-    init_std: float = 0.2
-    """Initial action std, in normalised action units. AMP's fixed 0.055 (exp(-2.9)) pinned
-    the adaptive learning rate at its floor here (any step exceeded the KL target)."""
+    init_std: float = 0.1
+    """Initial action std, in normalised action units: 0.1 (with reference-state resets
+    only) halved the samples to a stable walk against 0.2 (results/efficiency). AMP's fixed
+    0.055 (exp(-2.9)) pinned the adaptive learning rate at its floor here (any step exceeded
+    the KL target)."""
     learn_std: bool = True
     """Train the log-std (it falls as the policy settles); False keeps it at init_std."""
     obs_clip: float = 5.0

@@ -67,8 +67,9 @@ class TrainConfig:
     """Stop after this many environment samples."""
     max_minutes: float = 0.0
     """Stop after this many wall-clock minutes (0: no limit)."""
-    eval_every: int = 50
-    """Iterations between pose-error evaluations (0: never)."""
+    eval_every: int = 25
+    """Iterations between pose-error evaluations (0: never); at 25 and 4,096 samples per
+    iteration the last 10 span 1M samples, and they cost about 0.5 % of a run."""
     eval_episodes: int = 8
     """Episodes of each periodic evaluation."""
     eval_seconds: float = 10.0
@@ -95,11 +96,12 @@ class TrainConfig:
     """Torch intra-op threads (0: torch's default). Pass 1 when several runs share the cores:
     then torch's pool fights MuJoCo's threads (6x slower measured on 2 loaded cores); alone
     on 2 quiet cores the default was faster (10.1k vs 8.2k samples/s)."""
-    policy_ema: float = 0.0
+    policy_ema: float = 0.98
     """Decay per iteration of an exponential moving average of the policy's weights (and its
     observation normaliser), the policy that periodic evaluations score and that final
     checkpoints and policy.pt hold (0: none; the trained weights themselves). Training itself
-    is unchanged."""
+    is unchanged. 0.98 (about the last 50 updates) held the walk's world-axes DTW steadier
+    than the trained weights in every efficiency run (results/efficiency)."""
     anneal_span: float = 0.0
     """Fraction of the sample budget, at its end, over which PPO's KL target falls linearly
     to `anneal_to` of its value (0: none): smaller policy steps as the run ends, so its

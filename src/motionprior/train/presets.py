@@ -21,9 +21,10 @@ def _amp(task: bool, variant: str = "amp", rule: str = "fixed") -> TrainConfig:
                        weighting=WeightingConfig(rule=rule, w_task=w_task, w_style=w_style))
 
 
-WALK_SAMPLES = 10_000_000
-"""`walk`'s budget: plain AMP first reached 0.05 m with no falls at 7.2-9.8M samples
-(results/samples-to-0.05, 3 seeds); the default 2M stops before it stands."""
+WALK_SAMPLES = 5_000_000
+"""`walk`'s budget: with reference-state resets and std 0.1 plain AMP first reached 0.05 m
+(heading frame) with no falls at 2.4-3.8M samples (results/efficiency, 3 seeds; the old
+defaults took 7.2-9.8M in world axes); the default 2M stops before it stands."""
 
 
 def _ship() -> TrainConfig:
@@ -49,8 +50,8 @@ def _add() -> TrainConfig:
 
 
 PRESETS: dict[str, tuple[str, Callable[[], TrainConfig]]] = {
-    "walk": ("AMP, pure style on the DeepMimic walk, 10M samples (30-60 min on 2 CPU cores):"
-             " the budget where the repo's walks stopped falling and reached 0.05 m",
+    "walk": ("AMP, pure style on the DeepMimic walk, 5M samples (about 20 min on 2 CPU "
+             "cores): the budget where the repo's walks stopped falling and reached 0.05 m",
              lambda: replace(_amp(False), max_samples=WALK_SAMPLES)),
     "walk-ship": ("the shipped checkpoint's: walk, 16M samples, 20 s selection evaluations",
                   _ship),
