@@ -95,7 +95,7 @@ settings:
     budget: 10e6
     runs: [results/efficiency/runs/heading10m-today]
   - name: "10M walk-heading, new"
-    what: "the same preset and seed with rsi 1, std 0.1 and the average, right after"
+    what: "the same command on this issue's code, whose defaults are rsi 1, std 0.1 and the average (e43c7f6), right after"
     target: falls
     threshold: 0.1
     budget: 10e6
