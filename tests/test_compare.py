@@ -47,6 +47,23 @@ def test_the_add_arm_trains_walk_add_without_a_task() -> None:
     assert cfg.env.rsi_prob == 1.0 and cfg.disc.grad_penalty == 1.0
 
 
+def test_walking_draws_one_command_per_episode_and_the_data_arms_train_their_data() -> None:
+    from motionprior.cli.compare_cmd import CompareArgs, run_config
+    from motionprior.train.data import build_library
+
+    args = CompareArgs(budget="5M", task="walking")
+    for arm in ("amp", "adaptive", "hierarchical", "normadv", "amp-mirror"):
+        task = run_config(arm, "walking", 0, args).env.task
+        assert (task.name, task.resample_prob, task.speed_min, task.speed_max) == (
+            "heading", 0.0, 0.8, 1.3), arm  # 0.8-1.3 m/s holds the walk's 0.98
+    assert run_config("amp", "heading", 0, args).env.task.resample_prob > 0
+    notask = run_config("amp-notask", "walking", 0, args)
+    assert notask.env.task.name == "none" and notask.weighting.w_style == 1.0
+    mirror = run_config("amp-mirror", "walking", 0, args).motion
+    assert len(build_library(mirror).motions) == 2  # the walk and its mirror
+    assert run_config("amp", "walking", 0, args).motion == "walk"
+
+
 def test_stats_hand_values() -> None:
     mean, half = mean_ci95([1.0, 2.0, 3.0])
     # t(0.975, 2) = 4.302653 (tables); the old table's value for df 11 was df 12's 2.179
@@ -303,7 +320,8 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
                + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090], task=0.85)
                + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9)
                + runs("tracking", [v - 0.04 for v in amp])
-               + runs("add", [v - 0.03 for v in amp]))
+               + runs("add", [v - 0.03 for v in amp])
+               + runs("amp-notask", [v - 0.05 for v in amp]))
     summary = summarise(results)
     text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
@@ -319,6 +337,7 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
     # the baseline is reported beside the changes, never counted as one
     assert ("The tracking baseline (follows the clip frame by frame, no heading task): "
             "tracking (0.0400 m lower") in text
+    assert "amp without the task (what the task costs): amp-notask (0.0500 m lower" in text
     assert ("ADD (the tracking reference, its errors weighed by an adversarial differential "
             "discriminator, no heading task): add (0.0300 m lower") in text
     assert "p = 0.008), resolved. Did not learn to walk at this budget: amp-data." in text

@@ -16,18 +16,21 @@ from motionprior.train.config import UNBOUNDED_SAMPLES, TrainConfig
 from motionprior.train.presets import preset_config
 
 VARIANTS = ("tracking", "amp", "adaptive", "normadv", "hierarchical", "adaptive-hierarchical",
-            "amp-data", "add")
+            "amp-data", "amp-mirror", "amp-notask", "add")
 
 
 @dataclass(frozen=True)
 class CompareArgs:
     variants: str = "tracking,amp,adaptive,hierarchical"
     """Comma-separated variants: tracking, amp, adaptive, normadv, hierarchical,
-    adaptive-hierarchical, amp-data (amp trained on --dataset), add (the tracking reference
-    scored by an adversarial differential discriminator)."""
-    task: Literal["none", "heading"] = "heading"
-    """Task of every AMP run ('heading' is the AMP paper's setting, w_G = w_S = 0.5). The
-    tracking and add arms have none: their reference fixes the path."""
+    adaptive-hierarchical, amp-data (amp trained on --dataset), amp-mirror (amp on the walk
+    and its mirror), amp-notask (amp without a task, whatever --task), add (the tracking
+    reference scored by an adversarial differential discriminator)."""
+    task: Literal["none", "heading", "walking"] = "heading"
+    """Task of every AMP run: 'heading' (the AMP paper's setting, w_G = w_S = 0.5; a new
+    direction and speed now and then) or 'walking' (the same task with its command drawn once
+    per episode, never changed: walking as the task). The tracking and add arms have none:
+    their reference fixes the path."""
     seeds: int = 3
     """Seeds per variant."""
     first_seed: int = 0
@@ -90,8 +93,14 @@ def parse_budget(text: str) -> tuple[float, int]:
         raise ValueError(f"budget {text!r}: use e.g. 30m, 2h, 90s, 500k or 200000") from None
 
 
+MIRROR_DATASET = "data/datasets/walk_mirror.yaml"
+"""The amp-mirror arm's data, in the package: the built-in walk and its exact mirror."""
+
+
 def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainConfig:
-    heading = task == "heading"
+    from importlib.resources import files
+
+    heading = task in ("heading", "walking")
     preset = {
         "tracking": "walk-tracking",
         "add": "walk-add",
@@ -101,12 +110,17 @@ def run_config(variant: str, task: str, seed: int, args: CompareArgs) -> TrainCo
         "hierarchical": "walk-heading-hierarchical" if heading else "walk-hierarchical",
         "adaptive-hierarchical": "walk-heading-adaptive-hierarchical",
         "amp-data": "walk-heading" if heading else "walk",
+        "amp-mirror": "walk-heading" if heading else "walk",
+        "amp-notask": "walk",
     }[variant]
     # tracking and add stay on their clip without a task: their reference keeps the clip's
     # heading (as DeepMimic's does), so a heading command would contradict it
     cfg = preset_config(preset)
+    if task == "walking" and cfg.env.task.name == "heading":
+        cfg = replace(cfg, env=replace(cfg.env, task=replace(cfg.env.task, resample_prob=0.0)))
     minutes, samples = parse_budget(args.budget)
-    motion = args.dataset if variant == "amp-data" else args.motion
+    motion = {"amp-data": args.dataset,
+              "amp-mirror": str(files("motionprior") / MIRROR_DATASET)}.get(variant, args.motion)
     return replace(cfg, motion=motion, seed=seed, max_minutes=minutes,
                    max_samples=samples, env=replace(cfg.env, num_envs=args.num_envs,
                                                          nthread=args.nthread))

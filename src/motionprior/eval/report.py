@@ -283,7 +283,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
                 "fixes the path); its one evaluation is both." if len(imitators) == 1 else
                 "The tracking and add arms imitate the clip without a task (their reference "
                 "fixes the path); their one evaluation is both."]
-               if imitators and args.task == "heading" else []),
+               if imitators and args.task != "none" else []),
              *([f"Evaluation references: training clip {args.motion}; "
                 + ", ".join(f"{reference_name(r)}" + (" (primary)" if i == 0 else "")
                             for i, r in enumerate(references)) + "."] if references else []),

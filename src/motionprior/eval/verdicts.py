@@ -40,8 +40,8 @@ def is_real(v: dict) -> bool:
 
 
 CHANGES = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv")
-"""The arms that change AMP itself (amp-data changes its data, tracking is the baseline,
-add a tracking method)."""
+"""The arms that change AMP itself (amp-data and amp-mirror change its data, amp-notask its
+task, tracking is the baseline, add a tracking method)."""
 
 
 def _difference(v: dict) -> tuple[str, str]:
@@ -102,8 +102,11 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     if higher:
         text.append("Resolved as higher than amp: "
                     + "; ".join(_against(v, summary[v]) for v in higher) + ".")
-    # the custom data, then what frame-by-frame imitation reaches; none counts as a change
+    # the custom data, the task's cost, then what frame-by-frame imitation reaches; none counts
+    # as a change
     for variant, lead in (("amp-data", "The custom data"),
+                          ("amp-mirror", "The walk with its mirror (the cheapest custom data)"),
+                          ("amp-notask", "amp without the task (what the task costs)"),
                           ("tracking", "The tracking baseline (follows the clip frame by frame, "
                                        "no heading task)"),
                           ("add", "ADD (the tracking reference, its errors weighed by an "
