@@ -416,3 +416,20 @@ def test_bench_train_ranks_split_the_worlds(capsys):
     assert "N=8 worlds split over the ranks" in out
     ranks = [r for r in map(str.split, out.splitlines()) if len(r) == 6 and r[0] in "12"]
     assert [r[0] for r in ranks] == ["1", "2"] and float(ranks[0][-1]) == 1.0
+
+
+@pytest.mark.parametrize("tracking", [False, True])
+def test_reset_worlds_observations_are_the_full_observations_rows(library, tracking) -> None:
+    # end_episodes observes only the reset worlds: their rows must be what observing every
+    # world gives (task targets, tracked reference and anchors included)
+    env = ImitationEnv(EnvConfig(num_envs=12, nthread=1, tracking=tracking,
+                                 task=TaskConfig(name="heading")), library, seed=3)
+    obs = env.reset()
+    for _ in range(5):
+        obs, *_ = env.step(0.3 * torch.randn(12, 28, generator=torch.Generator().manual_seed(1)))
+    ids = np.array([2, 7, 11])
+    new = env.end_episodes(ids, obs)
+    full = env._observation(env.sim_state())
+    assert torch.equal(new[ids], full[ids])
+    keep = np.setdiff1d(np.arange(12), ids)
+    assert torch.equal(new[keep], obs[keep]) and not torch.equal(new[ids], obs[ids])

@@ -138,10 +138,13 @@ class ImitationEnv:
     def reference_time(self) -> np.ndarray:
         return self.ref_time0 + self.steps.numpy() * self.dt
 
-    def _observation(self, state: F.KinState) -> torch.Tensor:
-        parts = [F.amp_features(state), self.task.observation(state.root_quat)]
+    def _observation(self, state: F.KinState, ids: np.ndarray | None = None) -> torch.Tensor:
+        """Every world's observation, or (`ids`, with `state` those worlds' states) theirs."""
+        sel = slice(None) if ids is None else ids
+        parts = [F.amp_features(state), self.task.observation(state.root_quat, ids)]
         if self.tracking:
-            parts.append(self.tracking.observation(state, self.ref_clip, self.reference_time()))
+            parts.append(self.tracking.observation(state, self.ref_clip[sel],
+                                                   self.reference_time()[sel], ids))
         return torch.cat(parts, dim=-1)
 
     # ----- resets ------------------------------------------------------------------------
@@ -280,8 +283,7 @@ class ImitationEnv:
         return `obs` with their rows the new episodes' first observations."""
         self._reset_worlds(ids)
         obs = obs.clone()
-        t = torch.as_tensor(ids, device=obs.device)
-        obs[t] = self._observation(self.sim_state())[t]
+        obs[torch.as_tensor(ids, device=obs.device)] = self._observation(self.sim_state(ids), ids)
         return obs
 
 

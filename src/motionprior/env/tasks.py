@@ -67,8 +67,8 @@ class NoTask:
     def step(self, generator: torch.Generator) -> None:
         return None
 
-    def observation(self, root_quat: torch.Tensor) -> torch.Tensor:
-        return torch.zeros(self.num_envs, 0, device=self.device)
+    def observation(self, root_quat: torch.Tensor, ids=None) -> torch.Tensor:
+        return torch.zeros(len(root_quat), 0, device=self.device)
 
     def reward(self, root_lin_vel: torch.Tensor) -> torch.Tensor:
         return torch.zeros(self.num_envs, device=self.device)
@@ -108,10 +108,12 @@ class HeadingTask:
     def direction(self) -> torch.Tensor:
         return torch.stack([torch.cos(self.angle), torch.sin(self.angle)], dim=-1)
 
-    def observation(self, root_quat: torch.Tensor) -> torch.Tensor:
-        """Target direction in the character's heading frame, and the target speed."""
-        rel = self.angle - R.heading(root_quat)
-        return torch.stack([torch.cos(rel), torch.sin(rel), self.speed], dim=-1)
+    def observation(self, root_quat: torch.Tensor, ids=None) -> torch.Tensor:
+        """Target direction in the character's heading frame, and the target speed (`ids`:
+        of those worlds, whose root orientations `root_quat` are)."""
+        sel = slice(None) if ids is None else torch.as_tensor(ids, device=self.device)
+        rel = self.angle[sel] - R.heading(root_quat)
+        return torch.stack([torch.cos(rel), torch.sin(rel), self.speed[sel]], dim=-1)
 
     def reward(self, root_lin_vel: torch.Tensor) -> torch.Tensor:
         return heading_reward(self.direction, self.speed, root_lin_vel)

@@ -163,13 +163,14 @@ class Tracking:
         body = torch.as_tensor(s["body_pos"], dtype=torch.float32, device=self.device)
         return F.KinState.from_motion_state(s, self.device), body
 
-    def observation(self, state: F.KinState, clips: np.ndarray, now: np.ndarray
-                    ) -> torch.Tensor:
-        """The phase and the next `frames` reference frames in the character's heading frame."""
+    def observation(self, state: F.KinState, clips: np.ndarray, now: np.ndarray,
+                    ids: np.ndarray | None = None) -> torch.Tensor:
+        """The phase and the next `frames` reference frames in the character's heading frame;
+        `ids`: `state`, `clips` and `now` are those worlds' only."""
         parts = [phase_features(self.library, clips, now, self.device)]
         for i in range(1, self.frames + 1):
             parts.append(relative_frame(state, self.tracker.anchored(
-                self._raw(clips, now + i * self.dt)[0])))
+                self._raw(clips, now + i * self.dt)[0], ids)))
         return torch.cat(parts, dim=-1)
 
     def reset(self, ids: np.ndarray, clips: np.ndarray, times: np.ndarray) -> None:
