@@ -56,7 +56,8 @@ def run_row(setting: dict, run: Path) -> list[str]:
     end = evals[-1]["samples"] if evals else 0
     budget = float(setting["budget"])
     target = setting["target"]
-    # evaluator 1 (before issue 29) scored world axes only
+    # the old-default runs (evaluator 1) logged world axes only; every other run here is
+    # evaluator 2 (its plan entry says which)
     scored = all("eval/" + HEADING in r for r in evals)
     key = HEADING if scored else WORLD
 

@@ -115,3 +115,14 @@ def test_the_efficiency_report_is_what_its_committed_runs_generate() -> None:
     p = subprocess.run([sys.executable, "scripts/efficiency_report.py", "--check"], cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, "results/efficiency/README.md is stale: run the script"
+
+
+def test_the_add_report_is_what_its_committed_runs_generate() -> None:
+    import subprocess
+    import sys
+
+    if not (ROOT / "results/add/runs/walk-add-s0/metrics.jsonl").exists():
+        pytest.skip("the ADD run (results/add/runs/walk-add-s0) is not committed yet")
+    p = subprocess.run([sys.executable, "scripts/add_report.py", "--check"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
