@@ -102,19 +102,31 @@ settings:
     runs: [results/efficiency/runs/heading10m-new]
 notes: |
   Reading (words only; the numbers are the tables'):
-  - Resetting every episode to a reference state and starting the action std at 0.1 stand the
-    walk up about twice as early as the old defaults (the first no-fall column).
-  - In the heading frame every run of the new settings reaches 0.05 m well inside 5M; in
-    world axes, the target's measure, only some do. A walk with no task drifts in heading,
-    and world axes count the drift, so the world-axes DTW of a seed at 4-5M swings between
-    evaluations by several centimetres.
-  - Paired runs (the same seed, bit-identical until annealing starts at 3.5M) land on either
-    side of 0.05 m: annealing the KL target helped seed 1 and hurt seed 0; annealing the
-    discriminator too did no better on seed 1. The moving average's spread is below the
-    trained weights' in every run but not at 0.015 m.
-  - Throughput: the training / physics-only ratio did not move (PPO's update is compute-bound
-    on these 2 cores, and the physics step inside training runs slower than its bare replay).
-    No solver setting is both faster and equivalent to today's: the capped Newton solver is
+  - New defaults since e43c7f6: every reset on the reference (`env.rsi_prob` 1.0), the action
+    std starting at 0.1 (`ppo.init_std`), the weights' moving average deployed
+    (`policy_ema` 0.98), evaluations every 25 iterations; `--preset walk` trains 5M samples.
+    They are the "rsi 1, std 0.1" rows' settings.
+  - Walk: in the heading frame every seed of the new settings reaches 0.05 m with no falls
+    within 5M and its last-10 spread is at most 0.015 m. In world axes only some seeds reach
+    0.05 m and none holds still to 0.015 m: a walk with no task drifts a few degrees in
+    heading from one evaluation to the next, and world axes count the drift as pose error.
+  - Heading: the fall rate is at or below 0.1 by 5M on every seed (the old defaults stopped
+    falling at 4.5M on seed 0, results/samples-to-0.05).
+  - Annealing: paired runs (bit-identical until annealing starts at 3.5M) land on either side
+    of the plain runs; annealing the discriminator too did no better on seed 1. Not adopted.
+  - The moving average: its heading-frame spread is within a few millimetres of the trained
+    weights' (the recipe, not the average, holds the walk still); its world-axes spread was
+    below the trained weights' in every run. Adopted as the deployed policy: it costs nothing.
+  - Throughput: the training / physics-only ratio stays at 0.40. On these 2 cores the PPO
+    update is compute-bound: its matrix products run at about 190 GFLOP/s, close to the 200
+    GFLOP/s a bare 1024 x 256 x 256 product reaches here, and take half of a bare update; ELU
+    and Adam take most of the rest. A ratio of 0.7 needs every non-physics stage together
+    under about 125 ms per iteration against 365 ms now, i.e. less learning compute per sample
+    (fewer epochs, smaller networks), which only a learning curve can justify: the 2-epoch run
+    is that test.
+  - No solver setting is both faster and equivalent to today's: the capped Newton solver is
     identical but not faster (its solve converges in one or two iterations anyway), PGS and a
     4-iteration cap are faster but move foot contacts.
-  - No default has changed.
+  - Not tried: MimicKit's fixed std 0.05 with the last layer initialised x0.01, a
+    gradient-penalty sweep; ProtoMotions' style termination is built (`--style-termination`)
+    and tested but not run here.
