@@ -220,6 +220,11 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     write_report(args, results, remaining=("amp-s2",), playback=playback)
     text = (tmp_path / "report.md").read_text()
     table, versus = text.split("| arm | against amp")
+    versus, statistics = versus.split("### Primary metric per arm, and against amp")
+    # 2 seeds: a bootstrap mean can only be 0.2, 0.25 or 0.3; tracking closes its own gap
+    row = next(line for line in statistics.splitlines() if line.startswith("| tracking |"))
+    assert row.startswith("| tracking | 2 | 0.2500 [0.2000, 0.3000] | – |")
+    assert row.endswith("| 1.00 |")
     table, world = table.split("### World axes")
     table, task = table.split("### Under the task's own commands")
     assert "| 9.000 ± 0.000 |" in world and "9.000" not in table + task  # dtw_pose_error_m
@@ -323,6 +328,16 @@ def test_answer_names_resolved_changes_and_the_custom_data() -> None:
                + runs("add", [v - 0.03 for v in amp])
                + runs("amp-notask", [v - 0.05 for v in amp]))
     summary = summarise(results)
+    h = summary["hierarchical"]["vs_amp"]
+    # seed by seed hierarchical = amp - 0.02: r = 1, so the paired analysis; every sign flip of
+    # 5 pairs: p = 2/32; Holm over 6 arms, five of them at 2/32: 6 x 0.0625 = 0.375
+    assert h["analysis"] == "paired" and h["paired"]["pairs"] == 5
+    assert h["paired"]["p"] == pytest.approx(2 / 32) and h["p_holm"] == pytest.approx(0.375)
+    assert h["paired"]["diff_ci95"] == pytest.approx((-0.02, 0.0), abs=1e-12)
+    # (amp - arm) / (amp - tracking) = 0.02 / 0.04; ADD 0.03 / 0.04
+    assert h["gap_share"] == pytest.approx(0.5)
+    assert summary["add"]["vs_amp"]["gap_share"] == pytest.approx(0.75)
+    assert "iqm" not in summary["amp"]["walking/dtw_local_pose_error_m"]  # 5 < 8 seeds
     text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
     assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
     assert "fall rate at most 0.000 on every seed" in text
@@ -425,3 +440,15 @@ def test_playback_is_0_on_the_training_clip_and_the_gap_to_another() -> None:
     # the walk as an extra reference is tiled: each world's start phase costs nothing; a run
     # is a different motion
     assert scores["dtw_local_pose_error_m/run"] > 0.1  # 0.136 measured
+
+
+def test_eight_seeds_report_the_interquartile_mean_and_a_bootstrap_interval() -> None:
+    from motionprior.eval.report import summarise
+
+    values = [0.05, 0.06, 0.061, 0.062, 0.063, 0.064, 0.07, 0.20]  # one seed failed
+    summary = summarise([{"variant": "amp", "seed": i, "run": f"/nonexistent/{i}",
+                          "walking/dtw_local_pose_error_m": v} for i, v in enumerate(values)])
+    e = summary["amp"]["walking/dtw_local_pose_error_m"]
+    assert e["iqm"] == pytest.approx(np.mean([0.061, 0.062, 0.063, 0.064]))  # middle four
+    mean, low, high = e["bootstrap_ci95"]
+    assert mean == pytest.approx(np.mean(values)) and low < 0.063 < mean < high < 0.2

@@ -12,8 +12,17 @@ from pathlib import Path
 from motionprior import jsonio
 from motionprior.eval import noise
 from motionprior.eval.figures import arm_curves, plot_bands
-from motionprior.eval.stats import hedges_g, mean_ci95, permutation_p, welch_diff_ci95
+from motionprior.eval.stats import (
+    bootstrap_ci95,
+    hedges_g,
+    interquartile_mean,
+    mean_ci95,
+    permutation_p,
+    welch_diff_ci95,
+    welch_p,
+)
 from motionprior.eval.verdicts import FALLS, answer, comparisons, fmt, separated, verdict
+from motionprior.eval.versus import IQM_SEEDS, against_amp, against_table, paired
 from motionprior.motion.io import reference_name
 
 LABELS = {"dtw_local_pose_error_m": "DTW vs training clip (m)",
@@ -94,17 +103,27 @@ def summarise(results: list[dict], primary: str = "walking/dtw_local_pose_error_
                        **{f"samples_to_{name}": [samples_to(Path(r["run"]), t) for r in rows]
                           for name, t in REACH}}
         for key in keys:
-            vals = [v for v in (noise.run_value(r, key) for r in rows) if v is not None]
-            if vals:
-                entry[key] = {"values": vals, "mean_ci95": mean_ci95(vals)}
+            scored = [(r["seed"], v) for r, v in ((r, noise.run_value(r, key)) for r in rows)
+                      if v is not None]
+            if scored:
+                vals = [v for _, v in scored]
+                entry[key] = {"values": vals, "seeds": [s for s, _ in scored],
+                              "mean_ci95": mean_ci95(vals)}
+        if primary in entry:  # the primary metric's bootstrap interval, and its IQM
+            vals = entry[primary]["values"]
+            entry[primary]["bootstrap_ci95"] = bootstrap_ci95(vals)
+            if len(vals) >= IQM_SEEDS:
+                entry[primary]["iqm"] = interquartile_mean(vals)
         out[variant] = entry
     base = out.get("amp", {}).get(primary)
     for variant, entry in out.items():
         if variant != "amp" and base and primary in entry:
             a, b = entry[primary]["values"], base["values"]
             entry["vs_amp"] = {"diff_ci95": welch_diff_ci95(a, b), "p": permutation_p(a, b),
-                               "hedges_g": hedges_g(a, b), "separated": separated(a, b),
-                               "seeds": [len(a), len(b)]}
+                               "welch_p": welch_p(a, b), "hedges_g": hedges_g(a, b),
+                               "separated": separated(a, b), "seeds": [len(a), len(b)],
+                               "paired": paired(entry[primary], base)}
+    against_amp(out, primary)
     return out
 
 
@@ -326,6 +345,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
               "seeds a side, p at its floor of 0.1: every seed of the arm on one side of every "
               f"amp seed (the line says so). {comparisons(summary)} arms are compared with "
               "amp; the answer says which claims survive a Bonferroni correction.", ""]
+    lines += against_table(summary, primary)
     lines += _per_seed(results, primary, labels[primary])
     lines += noise_lines
     paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),

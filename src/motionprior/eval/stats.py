@@ -128,3 +128,35 @@ def holm(pvalues: list[float]) -> list[float]:
     out = np.empty(m)
     out[order] = adjusted
     return out.tolist()
+
+
+def paired_diff_ci95(a: list[float], b: list[float]) -> tuple[float, float]:
+    """Mean of the paired differences a_i - b_i and the half-width of its 95% t-interval
+    (the same seed on both sides); nan half-width with fewer than 2 pairs."""
+    d = np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)
+    if len(d) < 2:
+        return float(d.mean()) if len(d) else float("nan"), float("nan")
+    if np.ptp(d) <= 1e-12:  # equal differences (up to rounding): no spread to test
+        return float(d.mean()), 0.0
+    ci = stats.ttest_rel(a, b).confidence_interval(0.95)
+    return float(d.mean()), float(ci.high - ci.low) / 2
+
+
+def paired_permutation_p(a: list[float], b: list[float], seed: int = 0) -> float:
+    """Two-sided permutation test of a zero mean paired difference (every sign flip of the
+    pairs while 2^n <= PERMUTATIONS, else PERMUTATIONS random ones)."""
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if len(x) < 2:
+        return 1.0
+    res = stats.permutation_test((x, y), lambda u, v, axis=-1: np.mean(u - v, axis=axis),
+                                 permutation_type="samples", vectorized=True,
+                                 n_resamples=PERMUTATIONS, alternative="two-sided",
+                                 rng=np.random.default_rng(seed))
+    return float(res.pvalue)
+
+
+def pearson_r(a: list[float], b: list[float]) -> float:
+    """Correlation of paired values (nan with fewer than 3 pairs or no spread)."""
+    if len(a) < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
+        return float("nan")
+    return float(stats.pearsonr(a, b).statistic)
