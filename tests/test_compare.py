@@ -452,3 +452,30 @@ def test_eight_seeds_report_the_interquartile_mean_and_a_bootstrap_interval() ->
     assert e["iqm"] == pytest.approx(np.mean([0.061, 0.062, 0.063, 0.064]))  # middle four
     mean, low, high = e["bootstrap_ci95"]
     assert mean == pytest.approx(np.mean(values)) and low < 0.063 < mean < high < 0.2
+
+
+def test_the_plan_is_seed_major_with_fewer_tracking_seeds_and_the_design_heads_the_report(
+        tmp_path: Path) -> None:
+    from types import SimpleNamespace
+
+    from motionprior.cli.compare_cmd import CompareArgs, run_plan
+    from motionprior.eval.report import write_report
+
+    args = CompareArgs(seeds=5, tracking_seeds=3, first_seed=10)
+    plan = run_plan(args, ["amp", "tracking", "add"])
+    assert plan[:3] == [(10, "amp"), (10, "tracking"), (10, "add")]
+    assert [s for s, v in plan if v == "tracking"] == [10, 11, 12]
+    assert [s for s, v in plan if v == "add"] == [10, 11, 12, 13, 14] and len(plan) == 13
+    design = tmp_path / "DESIGN.md"
+    design.write_text("Arms: amp, tracking. Seeds: 5 (tracking 3).\n")
+    runs = [{"variant": v, "seed": i, "run": f"/nonexistent/{v}{i}",
+             "walking/dtw_local_pose_error_m": x + 0.001 * i}
+            for v, x in (("amp", 0.06), ("tracking", 0.02)) for i in range(3)]
+    ns = SimpleNamespace(out=tmp_path, variants="amp,tracking", task="walking", seeds=5,
+                         tracking_seeds=3, budget="5M", motion="walk", episodes=2, seconds=1.0,
+                         dataset=None, reference=(), design=design)
+    write_report(ns, runs, remaining=("amp-s3",))
+    text = (tmp_path / "report.md").read_text()
+    assert ("## Design (fixed before the first run)\n\nArms: amp, tracking. Seeds: 5 "
+            "(tracking 3).\n") in text
+    assert "Budget per run: 5M; 5 seed(s) (tracking 3)." in text

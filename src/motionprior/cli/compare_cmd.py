@@ -33,6 +33,11 @@ class CompareArgs:
     their reference fixes the path."""
     seeds: int = 3
     """Seeds per variant."""
+    tracking_seeds: int = 0
+    """Seeds of the tracking arm, the floor (0: --seeds): its own spread is small."""
+    design: Path | None = None
+    """A markdown file with the comparison's design, fixed before its first run: its text
+    heads the report."""
     first_seed: int = 0
     """Seed of each variant's first run (runs are named VARIANT-sSEED)."""
     budget: str = "30m"
@@ -168,6 +173,16 @@ def trained(run: Path) -> bool:
     return state["trainer"]["samples"] >= cfg.max_samples
 
 
+def run_plan(args: CompareArgs, variants: list[str]) -> list[tuple[int, str]]:
+    """(seed, variant) in training order: seed-major, so that a comparison interrupted between
+    sittings has every arm at the same number of seeds; tracking only on its first
+    `tracking_seeds` seeds."""
+    last = {"tracking": args.tracking_seeds or args.seeds}
+    return [(seed, v) for i, seed in enumerate(range(args.first_seed,
+                                                     args.first_seed + args.seeds))
+            for v in variants if i < last.get(v, args.seeds)]
+
+
 def _validate(args: CompareArgs, variants: list[str]) -> str | None:
     """The first problem with the arguments, as an error line, or None."""
     from motionprior.train.data import build_library
@@ -179,6 +194,10 @@ def _validate(args: CompareArgs, variants: list[str]) -> str | None:
         return ("the amp-data arm needs --dataset, and --dataset is only for it"
                 if "amp-data" in variants else "--dataset is the data of the amp-data arm; "
                 "add amp-data to --variants")
+    if args.tracking_seeds < 0 or args.tracking_seeds > args.seeds:
+        return f"--tracking-seeds must be 0 to --seeds ({args.seeds}), got {args.tracking_seeds}"
+    if args.design is not None and not args.design.is_file():
+        return f"{args.design}: design file not found"
     try:
         parse_budget(args.budget)
         if not (args.report_only or args.reevaluate):  # runs' artifacts, not the clips
@@ -214,10 +233,7 @@ def main(argv: list[str]) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     references = (args.motion, *args.reference)
     results, remaining = [], []
-    # seed-major, so that a comparison interrupted between sittings has every arm at the same
-    # number of seeds
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
-    for seed, variant in ((s, v) for s in seeds for v in variants):
+    for seed, variant in run_plan(args, variants):
         run = args.out / "runs" / f"{variant}-s{seed}"
         done = run / "eval.json"
         if done.exists():

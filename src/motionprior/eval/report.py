@@ -289,7 +289,9 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
              "Question: can walking pose error be reduced by custom training data or by "
              "changes to AMP (Adaptive, Hierarchical)?", "",
-             f"Budget per run: {args.budget}; {args.seeds} seed(s). Each final policy is "
+             f"Budget per run: {args.budget}; {args.seeds} seed(s)"
+             + (f" (tracking {args.tracking_seeds})" if getattr(args, "tracking_seeds", 0)
+                else "") + ". Each final policy is "
              f"evaluated on {args.episodes} episodes, {args.seconds:g} s cap, deterministic, "
              "evaluation seed 1234, twice from the same starts: under the task's own commands "
              "and under a constant walking command (the initial facing, at the primary "
@@ -309,6 +311,10 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
              *([f"The amp-data arm trains on {args.dataset}; its 'training clip' columns are "
                 f"against {args.motion} like every other arm's."] if args.dataset else []),
              *_setup(results), ""]
+    design = getattr(args, "design", None)
+    if design is not None:  # fixed before the first run
+        lines += ["## Design (fixed before the first run)", "", Path(design).read_text().strip(),
+                  ""]
     if remaining:
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
                   f"{', '.join(remaining)}.", ""]
