@@ -108,7 +108,9 @@ def figures(curves: list[tuple[str, Path, int]], names: list[str], samples: np.n
     plt.close(fig)
 
 
-def report() -> tuple[str, list[tuple[str, Path, int]], tuple]:
+def report() -> tuple[str, str, list[tuple[str, Path, int]], tuple]:
+    """README.md's text, summary.md's (the final table and the verdict, for the project
+    README), the curves' runs and the weights."""
     # (arm, run, the evaluator of its periodic evaluations: the tracking runs trained before
     # issue 29)
     curves = ([("add", ADD, 2)] + [("tracking", r, 1) for r in TRACKING]
@@ -140,8 +142,9 @@ def report() -> tuple[str, list[tuple[str, Path, int]], tuple]:
              "| " + " | ".join("---" for _ in head) + " |"]
     lines += ["| " + " | ".join(curve_row(*c)) + " |" for c in curves]
     lines += ["", "![learning curves](curves.png)", "",
-              "## Final evaluation (last policy, 32 x 20 s, seed 1234, evaluator 2)", "",
-              "| arm | run | fall rate | DTW vs the walk, world axes (m) | heading frame (m) | "
+              "## Final evaluation (last policy, 32 x 20 s, seed 1234, evaluator 2)", ""]
+    start = len(lines)
+    lines += ["| arm | run | fall rate | DTW vs the walk, world axes (m) | heading frame (m) | "
               + " | ".join(f"{k} (m)" for k in REFS) + " |",
               "| --- | --- | --- | --- | --- | " + " | ".join("---" for _ in REFS) + " |"]
     finals = [("add", ADD, final(ADD / "eval_last.json"))] + [
@@ -168,6 +171,7 @@ def report() -> tuple[str, list[tuple[str, Path, int]], tuple]:
                   f"{gaps[HEADING]:+.4f} m in the heading frame, {gaps[DTW]:+.4f} m in world "
                   f"axes; fall rate {add['fall_rate']:.3f}. The target (within {MARGIN} m, "
                   f"no falls): {'met' if met else 'missed'}."]
+    summary = "\n".join(lines[start:]) + "\n"
     names, samples, w = weights(ADD)
     tail, head10 = samples >= samples[-1] * 0.9, samples <= samples[-1] * 0.1
     order = np.argsort(-w[tail].mean(0))
@@ -182,21 +186,24 @@ def report() -> tuple[str, list[tuple[str, Path, int]], tuple]:
         lines.append(f"| {names[i]} | {w[head10, i].mean():.4f} | {w[tail, i].mean():.4f} | "
                      f"{w[tail, i].mean() / total:.2f} |")
     lines += ["", "![feature-group weights](weights.png)", ""]
-    return "\n".join(lines), curves, (names, samples, w)
+    return "\n".join(lines), summary, curves, (names, samples, w)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--check", action="store_true")
     args = parser.parse_args()
-    text, curves, (names, samples, w) = report()
-    readme = OUT / "README.md"
+    text, summary, curves, (names, samples, w) = report()
+    files = {OUT / "README.md": text, OUT / "summary.md": summary}
     if args.check:
-        if not readme.exists() or readme.read_text() != text:
-            print(f"{readme} is stale: run python scripts/add_report.py", file=sys.stderr)
+        stale = [str(f) for f, t in files.items() if not f.exists() or f.read_text() != t]
+        if stale:
+            print(f"{', '.join(stale)} stale: run python scripts/add_report.py",
+                  file=sys.stderr)
             return 1
         return 0
-    readme.write_text(text)
+    for f, t in files.items():
+        f.write_text(t)
     figures(curves, names, samples, w)
     return 0
 
