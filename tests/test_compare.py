@@ -479,3 +479,28 @@ def test_the_plan_is_seed_major_with_fewer_tracking_seeds_and_the_design_heads_t
     assert ("## Design (fixed before the first run)\n\nArms: amp, tracking. Seeds: 5 "
             "(tracking 3).\n") in text
     assert "Budget per run: 5M; 5 seed(s) (tracking 3)." in text
+
+
+def test_the_holm_answer_says_lowers_raises_or_no_difference_larger_than_x() -> None:
+    from motionprior.eval.report import summarise
+    from motionprior.eval.versus import holm_answer
+
+    def runs(variant, values):
+        return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
+                 "walking/dtw_local_pose_error_m": v} for i, v in enumerate(values)]
+
+    amp = [0.060, 0.064, 0.058, 0.066, 0.061, 0.063, 0.059, 0.065]
+    noise = [0.001, -0.002, 0.0015, -0.001, 0.002, -0.0015, 0.0005, -0.0005]
+    summary = summarise(runs("amp", amp)
+                        + runs("hierarchical", [a - 0.01 + n for a, n in zip(amp, noise)])
+                        + runs("adaptive", [a + n for a, n in zip(amp, noise)]))
+    text = holm_answer(summary)
+    # 8 pairs, every hierarchical seed 10 mm below its amp seed: sign flips p = 2/256;
+    # Holm over 2 arms: 2 x 0.0078 = 0.016
+    assert text.startswith("Holm-corrected over the 2 arms compared with amp (paired by seed)")
+    assert "hierarchical lowers it by 10.0 mm (95% interval" in text
+    assert "Holm p = 0.016)" in text
+    # adaptive = amp + noise (mean 0): the interval's far end bounds the difference
+    d = np.array(noise)
+    far = 1000 * (abs(d.mean()) + 2.364624 * d.std(ddof=1) / 8**0.5)  # t(0.975, 7)
+    assert f"adaptive: no difference larger than {far:.1f} mm" in text

@@ -22,7 +22,7 @@ from motionprior.eval.stats import (
     welch_p,
 )
 from motionprior.eval.verdicts import FALLS, answer, comparisons, fmt, separated, verdict
-from motionprior.eval.versus import IQM_SEEDS, against_amp, against_table, paired
+from motionprior.eval.versus import IQM_SEEDS, against_amp, against_table, holm_answer, paired
 from motionprior.motion.io import reference_name
 
 LABELS = {"dtw_local_pose_error_m": "DTW vs training clip (m)",
@@ -354,8 +354,9 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     lines += against_table(summary, primary)
     lines += _per_seed(results, primary, labels[primary])
     lines += noise_lines
-    paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),
-                       playback, power)
+    paragraph = " ".join(x for x in (
+        answer(summary, primary, labels[primary], args.budget, len(remaining), playback,
+               power), holm_answer(summary)) if x)
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
     against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
     if against:

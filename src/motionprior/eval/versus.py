@@ -79,3 +79,40 @@ def against_table(summary: dict[str, dict], primary: str) -> list[str]:
                     "average (r > 0), else of the independent one. The gap share is "
                     "(amp - arm) / (amp - tracking): 1 closes the whole gap to the tracking "
                     "baseline, 0 none, below 0 widens it.", ""]
+
+
+ANSWERED = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv", "amp-data",
+            "amp-mirror")
+"""The arms the study's answer names: the changes to AMP and the custom data."""
+
+
+def holm_answer(summary: dict[str, dict]) -> str:
+    """The answer per change and per custom dataset, Holm-corrected: lowers or raises the
+    error by D (with its 95% interval), or no difference larger than X, the far end of the
+    interval; '' before any arm is compared with amp."""
+    parts, analysis = [], ""
+    for v in ANSWERED:
+        e = summary.get(v, {}).get("vs_amp")
+        if not e or "p_holm" not in e:
+            continue
+        analysis = e["analysis"]
+        d, half = e["paired"]["diff_ci95"] if analysis == "paired" else e["diff_ci95"]
+        if not math.isfinite(half):
+            parts.append(f"{v}: undecided (too few seeds for an interval)")
+            continue
+        low, high = 1000 * (d - half), 1000 * (d + half)
+        ci = f"95% interval {low:+.1f} to {high:+.1f} mm, Holm p = {e['p_holm']:.3f}"
+        if e["p_holm"] < 0.05 and (high < 0 or low > 0):
+            parts.append(f"{v} {'lowers' if d < 0 else 'raises'} it by {1000 * abs(d):.1f} mm "
+                         f"({ci})")
+        elif high < 0 or low > 0:  # the interval alone excludes 0; the corrected test not
+            parts.append(f"{v}: {1000 * abs(d):.1f} mm {'lower' if d < 0 else 'higher'}, not "
+                         f"resolved after the correction ({ci})")
+        else:
+            parts.append(f"{v}: no difference larger than {max(abs(low), abs(high)):.1f} mm "
+                         f"({ci})")
+    if not parts:
+        return ""
+    m = sum("p_holm" in e.get("vs_amp", {}) for e in summary.values())
+    return (f"Holm-corrected over the {m} arms compared with amp ({analysis} by seed): "
+            + "; ".join(parts) + ".")
