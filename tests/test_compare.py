@@ -492,8 +492,9 @@ def test_the_holm_answer_says_lowers_raises_or_no_difference_larger_than_x() -> 
     amp = [0.060, 0.064, 0.058, 0.066, 0.061, 0.063, 0.059, 0.065]
     noise = [0.001, -0.002, 0.0015, -0.001, 0.002, -0.0015, 0.0005, -0.0005]
     summary = summarise(runs("amp", amp)
-                        + runs("hierarchical", [a - 0.01 + n for a, n in zip(amp, noise)])
-                        + runs("adaptive", [a + n for a, n in zip(amp, noise)]))
+                        + runs("hierarchical",
+                               [a - 0.01 + n for a, n in zip(amp, noise, strict=True)])
+                        + runs("adaptive", [a + n for a, n in zip(amp, noise, strict=True)]))
     text = holm_answer(summary)
     # 8 pairs, every hierarchical seed 10 mm below its amp seed: sign flips p = 2/256;
     # Holm over 2 arms: 2 x 0.0078 = 0.016

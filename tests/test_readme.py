@@ -121,7 +121,7 @@ def test_the_add_report_is_what_its_committed_runs_generate() -> None:
     import subprocess
     import sys
 
-    if not (ROOT / "results/add/runs/walk-add-s0/metrics.jsonl").exists():
+    if not (ROOT / "results/add/runs/walk-add-s0/policy.pt").exists():  # written at its end
         pytest.skip("the ADD run (results/add/runs/walk-add-s0) is not committed yet")
     p = subprocess.run([sys.executable, "scripts/add_report.py", "--check"], cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
