@@ -128,7 +128,9 @@ def report() -> tuple[str, str, list[tuple[str, Path, int]], tuple]:
              "runs' periodic evaluations predate the calibrated evaluator (evaluator 1: "
              "against their own clip it warped the same-time reference, without a phase "
              "artifact); every final evaluation is evaluator 2. The AMP curves are the "
-             "efficiency study's pure-style walks (5M samples, rsi 1, std 0.1, EMA 0.98).", "",
+             "efficiency study's pure-style walks (5M samples, rsi 1, std 0.1, EMA 0.98). "
+             "ADD has one seed here: how it ranks against tracking is one draw; "
+             "`motionprior compare --variants tracking,add` over seeds would test it.", "",
              "```bash",
              "motionprior train --preset walk-add --seed 0 --max-samples 10000000 "
              "--env.num-envs 512 --eval-every 25 --out results/add/runs/walk-add-s0",
