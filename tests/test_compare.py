@@ -126,11 +126,15 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert kept["scores"]["dtw_local_pose_error_m"] < 2e-3
     assert "## Noise budget" in report and "| evaluation seed |" in report
     assert "| walk played back | – | 0.000 |" in report
-    # the evaluated policy is kept small for the commit: the last checkpoint's weights
+    # the evaluated policy is kept small for the commit: the last checkpoint's deployed
+    # weights (the moving average)
+    from motionprior.train.checkpoint import deployed_weights
+
     final = torch.load(out / "runs" / "amp-s0" / "final_policy.pt", weights_only=True)
     last = torch.load(out / "runs" / "amp-s0" / "last.pt", weights_only=True)
     assert final["format"] == "motionprior-policy" and final["trainer"]["samples"] == 512
-    assert all(torch.equal(v, last["trainer"]["ppo"]["policy"][k])
+    assert "ema" in last["trainer"]
+    assert all(torch.equal(v, deployed_weights(last)[k])
                for k, v in final["trainer"]["ppo"]["policy"].items())
 
     # a fresh machine's view: the report from finished runs only, the rest listed

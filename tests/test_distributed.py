@@ -71,6 +71,10 @@ def _rank(rank: int, init: str, out: str) -> None:
         result = _learn(slice(rank * N, (rank + 1) * N))
         if rank == 0:
             torch.save(result, out)
+        # leave together: a rank tearing its group down while the other still uses it made
+        # gloo abort the process once in several CI runs ("terminate called without an
+        # active exception")
+        dist.barrier()
     finally:
         dist.destroy_process_group()
 
