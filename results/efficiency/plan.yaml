@@ -122,8 +122,9 @@ notes: |
     GFLOP/s a bare 1024 x 256 x 256 product reaches here, and take half of a bare update; ELU
     and Adam take most of the rest. A ratio of 0.7 needs every non-physics stage together
     under about 125 ms per iteration against 365 ms now, i.e. less learning compute per sample
-    (fewer epochs, smaller networks), which only a learning curve can justify: the 2-epoch run
-    is that test.
+    (fewer epochs, smaller networks), which only a learning curve can justify. The 2-epoch run
+    (seed 0) reached the target but ended at a worse walk than 4 epochs on the same seed (its
+    best no-fall DTW in the table): less learning per sample, not adopted.
   - No solver setting is both faster and equivalent to today's: the capped Newton solver is
     identical but not faster (its solve converges in one or two iterations anyway), PGS and a
     4-iteration cap are faster but move foot contacts.
