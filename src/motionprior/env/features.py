@@ -40,6 +40,15 @@ class KinState:
                         t(s["body_pos"][:, list(KEY_BODY_IDS)]))
 
 
+def consecutive_slices(sizes: dict[str, int]) -> dict[str, slice]:
+    """Name -> its columns, for parts of these sizes laid side by side in this order."""
+    out, start = {}, 0
+    for name, size in sizes.items():
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
 @dataclass(frozen=True)
 class StateLayout:
     """The packed state vector: a `KinState`'s fields in order, flattened. Sizes come from the
@@ -62,11 +71,7 @@ class StateLayout:
         return sum(self.sizes.values())
 
     def slices(self) -> dict[str, slice]:
-        out, start = {}, 0
-        for name, size in self.sizes.items():
-            out[name] = slice(start, start + size)
-            start += size
-        return out
+        return consecutive_slices(self.sizes)
 
     def pack(self, s: KinState) -> torch.Tensor:
         """(N, dim) from a KinState of N states."""
@@ -135,14 +140,9 @@ def amp_features(state: KinState) -> torch.Tensor:
 
 def differential_groups(layout: StateLayout = LAYOUT) -> dict[str, slice]:
     """The parts of `differential_features`, in order: name -> its columns."""
-    sizes = {"root position": 3, "root rotation": 6, "joint angles": layout.num_dof,
-             "key bodies": 3 * layout.num_key, "root velocities": 6,
-             "joint rates": layout.num_dof}
-    out, start = {}, 0
-    for name, size in sizes.items():
-        out[name] = slice(start, start + size)
-        start += size
-    return out
+    return consecutive_slices({"root position": 3, "root rotation": 6,
+                               "joint angles": layout.num_dof, "key bodies": 3 * layout.num_key,
+                               "root velocities": 6, "joint rates": layout.num_dof})
 
 
 def differential_features(state: KinState) -> torch.Tensor:

@@ -285,7 +285,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
                                         "playback": playback, "noise": budget})
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
     # the arms that follow the clip's reference: no heading task
-    imitators = [v for v in ("tracking", "add") if v in args.variants.split(",")]
+    imitators = [v for v in noise.BASELINES if v in args.variants.split(",")]
     lines = [title + (f", custom data {args.dataset})" if args.dataset else ")"), "",
              "Question: can walking pose error be reduced by custom training data or by "
              "changes to AMP (Adaptive, Hierarchical)?", "",

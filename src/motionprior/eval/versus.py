@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from motionprior.eval.stats import holm, paired_diff_ci95, paired_permutation_p, pearson_r
+from motionprior.eval.verdicts import CHANGES
 
 IQM_SEEDS = 8
 """Arms with at least this many seeds also report the interquartile mean."""
@@ -31,8 +32,8 @@ def against_amp(summary: dict[str, dict], primary: str) -> None:
     rs = [summary[v]["vs_amp"]["paired"]["r"] for v in arms]
     rs = [r for r in rs if math.isfinite(r)]
     use_pairs = bool(rs) and sum(rs) / len(rs) > 0
-    ps = [summary[v]["vs_amp"]["paired" if use_pairs else "p"] for v in arms]
-    ps = [p["p"] if isinstance(p, dict) else p for p in ps]
+    ps = [(summary[v]["vs_amp"]["paired"] if use_pairs else summary[v]["vs_amp"])["p"]
+          for v in arms]
     amp = summary.get("amp", {}).get(primary, {}).get("mean_ci95", (math.nan,))[0]
     floor = summary.get("tracking", {}).get(primary, {}).get("mean_ci95", (math.nan,))[0]
     for v, adjusted in zip(arms, holm(ps), strict=True):
@@ -81,8 +82,7 @@ def against_table(summary: dict[str, dict], primary: str) -> list[str]:
                     "baseline, 0 none, below 0 widens it.", ""]
 
 
-ANSWERED = ("adaptive", "hierarchical", "adaptive-hierarchical", "normadv", "amp-data",
-            "amp-mirror")
+ANSWERED = (*CHANGES, "amp-data", "amp-mirror")
 """The arms the study's answer names: the changes to AMP and the custom data."""
 
 

@@ -8,6 +8,17 @@ from torch import nn
 from motionprior.nn import distributed
 
 
+def _pooled_batch(x: torch.Tensor, shape: tuple[int, ...], device: torch.device
+                  ) -> tuple[int, torch.Tensor, torch.Tensor] | None:
+    """Row count, per-column mean and biased variance (float64) of a batch of shape
+    ``(..., *shape)`` over every rank's rows; None when there are no rows."""
+    x = x.reshape(-1, *shape).to(device, torch.float64)
+    if x.shape[0] == 0 and not distributed.active():  # (an empty var() warns)
+        return None
+    n, mean, var = distributed.moments(x)  # every rank's rows together
+    return (n, mean, var) if n else None
+
+
 class RunningNorm(nn.Module):
     """Normalises inputs with running statistics: ``clip((x - mean) / sqrt(var + eps))``.
 
@@ -37,14 +48,10 @@ class RunningNorm(nn.Module):
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
         """Merge a batch ``x`` of shape ``(..., *shape)`` into the running statistics."""
-        if self.frozen:
+        batch = None if self.frozen else _pooled_batch(x, self.shape, self.mean.device)
+        if batch is None:
             return
-        x = x.reshape(-1, *self.shape).to(self.mean.device, torch.float64)
-        if x.shape[0] == 0 and not distributed.active():  # (an empty var() warns)
-            return
-        n, batch_mean, batch_var = distributed.moments(x)  # every rank's rows together
-        if n == 0:
-            return
+        n, batch_mean, batch_var = batch
         total = self.count + n
         delta = batch_mean - self.mean
         # Chan et al.: combine the sums of squared deviations M2 = var * count of both parts.
@@ -84,14 +91,11 @@ class MeanAbsNorm(nn.Module):
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
         """Merge the mean |x| of a batch of shape ``(..., *shape)`` (every rank's rows)."""
-        if self.frozen:
+        batch = None if self.frozen else _pooled_batch(x.abs(), self.shape,
+                                                       self.mean_abs.device)
+        if batch is None:
             return
-        x = x.reshape(-1, *self.shape).to(self.mean_abs.device, torch.float64)
-        if x.shape[0] == 0 and not distributed.active():
-            return
-        n, batch_mean, _ = distributed.moments(x.abs())
-        if n == 0:
-            return
+        n, batch_mean, _ = batch
         total = self.count + n  # (the first batch replaces the identity's ones)
         self.mean_abs += (batch_mean - self.mean_abs) * (n / total)
         self.count.copy_(total)
