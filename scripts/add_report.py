@@ -40,9 +40,8 @@ def _m(samples: int | None, end: int) -> str:
     return f"{samples / 1e6:.1f}M" if samples is not None else f">{end / 1e6:.1f}M"
 
 
-def minutes(run: Path) -> float:
-    segments = json.loads((run / "provenance.json").read_text())["segments"]
-    return sum(s["wall_s"] for s in segments) / 60
+def segments(run: Path) -> list[dict]:
+    return json.loads((run / "provenance.json").read_text())["segments"]
 
 
 def curve_row(label: str, run: Path, evaluator: int) -> list[str]:
@@ -50,7 +49,9 @@ def curve_row(label: str, run: Path, evaluator: int) -> list[str]:
     end = evals[-1]["samples"] if evals else 0
     no_fall = [r["eval/" + HEADING] for r in evals if r["eval/fall_rate"] == 0]
     last = [r["eval/" + HEADING] for r in evals[-10:]]
-    return [label, run.name, str(evaluator), f"{end / 1e6:.1f}M", f"{minutes(run):.0f}",
+    seg = segments(run)
+    return [label, run.name, seg[0]["commit"][:7], str(evaluator), f"{end / 1e6:.1f}M",
+            f"{sum(s['wall_s'] for s in seg) / 60:.0f}",
             _m(first(evals, lambda d, f: f == 0), end),
             _m(first(evals, lambda d, f: d <= 0.03 and f == 0, key=HEADING), end),
             _f(min(no_fall) if no_fall else None, 3), _f(float(np.mean(last)), 3),
@@ -115,7 +116,7 @@ def report() -> tuple[str, str, list[tuple[str, Path, int]], tuple]:
     # issue 29)
     curves = ([("add", ADD, 2)] + [("tracking", r, 1) for r in TRACKING]
               + [("amp", r, 2) for r in AMP if (r / "metrics.jsonl").exists()])
-    head = ["arm", "run", "evaluator", "samples", "minutes", "first no-fall evaluation",
+    head = ["arm", "run", "commit", "evaluator", "samples", "minutes", "first no-fall evaluation",
             "first ≤ 0.03 m, no falls", "best no-fall DTW (m)", "mean of last 10 (m)",
             "last-10 spread (m)"]
     lines = ["# ADD on the walk (issue 32)", "",
