@@ -17,6 +17,9 @@ bench:
     label: "this issue's code (2 warm-ups, 6 iterations, each replayed after it)"
     file: results/efficiency/bench/train-walk-after.json
     profile: walk
+  - what: "bench train, preset walk, 512 worlds x 8 steps (the same 4,096 samples per iteration in half the env calls)"
+    label: "this issue's code, measured after the runs"
+    file: results/efficiency/bench/train-walk-512x8.json
   - what: "bench train, preset walk-heading-hierarchical"
     label: "this issue's code"
     file: results/efficiency/bench/train-walk-heading-hierarchical-after.json
@@ -63,12 +66,6 @@ settings:
     threshold: 0.05
     budget: 5e6
     runs: [results/efficiency/runs/epochs2-s0]
-  - name: "rsi 1, std 0.1, 512 worlds x 8 steps"
-    what: "rsi 1, std 0.1 with `--env.num-envs 512 --num-steps 8` (the same 4,096 samples per iteration in half the env calls)"
-    target: dtw
-    threshold: 0.05
-    budget: 5e6
-    runs: [results/efficiency/runs/worlds512x8-s0]
   - name: "heading, rsi 1, std 0.1"
     what: "`--preset walk-heading` (amp, w_G = w_S = 0.5) with `--env.rsi-prob 1.0 --ppo.init-std 0.1 --policy-ema 0.98`"
     target: falls
@@ -125,6 +122,17 @@ notes: |
     (fewer epochs, smaller networks), which only a learning curve can justify. The 2-epoch run
     (seed 0) reached the target but ended at a worse walk than 4 epochs on the same seed (its
     best no-fall DTW in the table): less learning per sample, not adopted.
+  - Wall clock, 10M walk-heading samples back to back on this machine (the first shared the
+    cores with about a minute of tests, the second with nothing): before this issue and now
+    take about the same minutes, so a sample costs what it did. The runs are cheaper because they need fewer samples: the new defaults stop falling
+    at about 3M instead of 4.5M, hold still (last-10 spread in the heading frame, table), and
+    `--preset walk` and the comparison's runs train 5M samples instead of 10M: about half
+    the wall clock per run, not the issue's third.
+  - 512 worlds x 8 steps: end to end about 14 % more samples/s than 256 x 16 (6.9k vs 6.0k
+    in two bench runs back to back; the stored 256 x 16 bench above is from a quieter
+    machine), ratio about 0.47: fewer, larger env calls, but still below 0.7. Its training
+    run (half the rollout horizon per iteration) was not run: the session ended first, and
+    the ratio it could buy does not reach the target.
   - No solver setting is both faster and equivalent to today's: the capped Newton solver is
     identical but not faster (its solve converges in one or two iterations anyway), PGS and a
     4-iteration cap are faster but move foot contacts.
