@@ -112,7 +112,9 @@ def test_compare_runs_resumes_and_reports(tmp_path: Path) -> None:
     assert all(r["samples"] == 512 for r in results["runs"])
     report = (out / "report.md").read_text()
     assert "| amp | 2 |" in report and "| hierarchical | 2 |" in report
-    assert "not distinguishable from amp" in report
+    # hierarchical against amp, the answer's one arm: Holm over 1, 2 seeds unpaired
+    assert ("Holm-corrected over the 1 arm(s) the answer is about (independent by seed): "
+            "hierarchical") in report
     run0 = out / "runs" / "amp-s0"
     assert json.loads((run0 / "eval.json").read_text())["evaluator"] == 2
     assert json.loads((run0 / "eval_seed2.json").read_text())["eval_seed"] == 4321
@@ -228,7 +230,7 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     # 2 seeds: a bootstrap mean can only be 0.2, 0.25 or 0.3; tracking closes its own gap
     row = next(line for line in statistics.splitlines() if line.startswith("| tracking |"))
     assert row.startswith("| tracking | 2 | 0.2500 [0.2000, 0.3000] | – |")
-    assert row.endswith("| 1.00 |")
+    assert row.endswith("| 1.00 | none |")  # gap share, then the decision
     table, world = table.split("### World axes")
     table, task = table.split("### Under the task's own commands")
     assert "| 9.000 ± 0.000 |" in world and "9.000" not in table + task  # dtw_pose_error_m
@@ -253,15 +255,12 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
     # tracking - amp = 0.196 m; Welch: se = sqrt(0.005/2 + 0.000072/2) = 0.05036,
     # df = se^4 / (va^2 + vb^2) = 1.029, t(0.975, 1.029) = 11.896 (df 1 would be 12.706)
-    assert "0.1960 m higher than amp (95% CI -0.4031 to +0.7951 m), p = 0.333" in text
-    assert "not distinguishable from amp" in against["tracking"]
+    # 2 pairs give no correlation: the independent analysis, Welch's interval
+    assert ("no difference larger than 795.1 mm (95% interval -403.1 to +795.1 mm, p = 0.333, "
+            "uncorrected)") in against["tracking"]
     assert "**Incomplete**: 1 run(s) still to run: amp-s2." in text
     assert ("Commits of the runs: abcdef0, abcdef0 (dirty); machines: 2 cores, Test CPU @ 2GHz; "
             "16 cores, CPU not recorded.") in text
-    # tracking's seeds all lie above amp's; hierarchical's interleave with them
-    assert ("every seed on the same side of every amp seed, with fewer than 3 seeds a side: "
-            "not distinguishable") in against["tracking"]
-    assert "every seed on the same side" not in against["hierarchical"]
     per_run = {line.split("|")[1].strip(): line for line in text.split("### Per run")[1]
                .splitlines() if line.startswith("| ")}
     assert "| 0.0500 | 0.0520 | 0.0480 (2) | 0.0000 | 0.5500 |" in per_run["amp-s0"]
@@ -314,58 +313,62 @@ def test_git_commit_waits_for_the_index_and_keeps_checkpoints_out(tmp_path: Path
     assert git("rev-list", "--count", "HEAD").strip() == "1"
 
 
-def test_answer_names_resolved_changes_and_the_custom_data() -> None:
+def test_answer_decides_each_change_and_the_custom_data_holm_corrected() -> None:
     from motionprior.eval.report import summarise
     from motionprior.eval.verdicts import answer
 
     def runs(variant, values, fall=0.0, task=0.9):
         return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
                  "walking/dtw_local_pose_error_m": v, "walking/fall_rate": fall,
-                 "task_reward": task}
+                 "walking/task_reward": task + 0.001 * (i % 3)}
                 for i, v in enumerate(values)]
 
-    amp = [0.090, 0.091, 0.092, 0.093, 0.094]
+    amp = [0.090, 0.091, 0.092, 0.093, 0.094, 0.095, 0.096, 0.097]
+    wobble = [0.0004, -0.0006, 0.0002, -0.0003, 0.0005, -0.0001, 0.0003, -0.0004]
     results = (runs("amp", amp) + runs("hierarchical", [v - 0.02 for v in amp], task=0.8)
-               + runs("adaptive", [0.089, 0.094, 0.088, 0.095, 0.090], task=0.85)
-               + runs("amp-data", [0.30, 0.31, 0.29, 0.30, 0.32], fall=0.9)
+               + runs("adaptive", [a + w for a, w in zip(amp, wobble, strict=True)])
+               + runs("amp-data", [3 * v for v in amp], fall=0.9)
                + runs("tracking", [v - 0.04 for v in amp])
                + runs("add", [v - 0.03 for v in amp])
                + runs("amp-notask", [v - 0.05 for v in amp]))
     summary = summarise(results)
     h = summary["hierarchical"]["vs_amp"]
-    # seed by seed hierarchical = amp - 0.02: r = 1, so the paired analysis; every sign flip of
-    # 5 pairs: p = 2/32; Holm over 6 arms, five of them at 2/32: 6 x 0.0625 = 0.375
-    assert h["analysis"] == "paired" and h["paired"]["pairs"] == 5
-    assert h["paired"]["p"] == pytest.approx(2 / 32) and h["p_holm"] == pytest.approx(0.375)
-    assert h["paired"]["diff_ci95"] == pytest.approx((-0.02, 0.0), abs=1e-12)
+    # seed by seed hierarchical = amp - 0.02: r = 1, so the paired analysis; of 2^8 sign flips
+    # only the two extreme ones reach |mean| 0.02: p = 2/256. Holm's family is the 3 answered
+    # arms (adaptive, hierarchical, amp-data), not the context arms: 3 x 2/256
+    assert h["analysis"] == "paired" and h["paired"]["pairs"] == 8 and h["family"]
+    assert h["p_test"] == pytest.approx(2 / 256) and h["p_holm"] == pytest.approx(6 / 256)
+    assert h["diff"] == pytest.approx([-0.02, 0.0], abs=1e-12)
+    assert h["decision"] == "lower"
+    assert summary["amp-data"]["vs_amp"]["decision"] == "higher"
+    assert summary["adaptive"]["vs_amp"]["decision"] == "none"
+    for context in ("tracking", "add", "amp-notask"):
+        e = summary[context]["vs_amp"]
+        assert not e["family"] and "p_holm" not in e and e["decision"] == "lower"
     # (amp - arm) / (amp - tracking) = 0.02 / 0.04; ADD 0.03 / 0.04
     assert h["gap_share"] == pytest.approx(0.5)
     assert summary["add"]["vs_amp"]["gap_share"] == pytest.approx(0.75)
-    assert "iqm" not in summary["amp"]["walking/dtw_local_pose_error_m"]  # 5 < 8 seeds
+    assert "iqm" in summary["amp"]["walking/dtw_local_pose_error_m"]  # 8 seeds
     text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
-    assert "amp's DTW vs walk is 0.092 ± 0.002 m over 5 seed(s)" in text
+    assert "amp's DTW vs walk is 0.093 ± 0.002 m over 8 seed(s)" in text
     assert "fall rate at most 0.000 on every seed" in text
-    # 5 vs 5 seeds all apart: p = 2/252; interval 0.02 ± 0.0023 m
-    assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0223 to "
-            "-0.0177 m, p = 0.008)") in text
-    assert "adaptive" not in text.split("custom data")[0].split("resolved at this budget")[1]
-    # the arm named lower comes with its task reward next to amp's
-    assert "Task reward (heading following): hierarchical 0.800, amp 0.900." in text
-    assert "The custom data: amp-data (0.2120 m higher" in text
+    d = np.array(wobble)
+    far = 1000 * (abs(d.mean()) + 2.364624 * d.std(ddof=1) / 8**0.5)  # t(0.975, 7)
+    assert ("Holm-corrected over the 3 arm(s) the answer is about (paired by seed): adaptive: "
+            f"no difference larger than {far:.1f} mm") in text
+    assert ("hierarchical lowers the error by 20.0 mm (95% interval -20.0 to -20.0 mm, Holm p = "
+            "0.023)") in text
+    assert "amp-data raises the error by 187.0 mm" in text
+    # the lower error is reported with what it cost: a task reward below amp's on every seed
+    assert ("hierarchical's lower error comes with fall rate 0.000 (amp 0.000), task reward "
+            "0.801 (amp 0.901): bought with a lower task reward than amp.") in text
+    # the context arms beside the answer, uncorrected, never counted as a change
+    assert ("Beside them: amp-notask (amp without the task: what the task costs) lowers the "
+            "error by 50.0 mm (95% interval -50.0 to -50.0 mm, p = 0.008, uncorrected); "
+            "tracking (the tracking baseline: follows the clip frame by frame, no task) lowers "
+            "the error by 40.0 mm") in text
     assert "Did not learn to walk at this budget: amp-data." in text
-    # the baseline is reported beside the changes, never counted as one
-    assert ("The tracking baseline (follows the clip frame by frame, no heading task): "
-            "tracking (0.0400 m lower") in text
-    assert "amp without the task (what the task costs): amp-notask (0.0500 m lower" in text
-    assert ("ADD (the tracking reference, its errors weighed by an adversarial differential "
-            "discriminator, no heading task): add (0.0300 m lower") in text
-    assert "p = 0.008), resolved. Did not learn to walk at this budget: amp-data." in text
-    assert "Interim" not in text
-    del summary["hierarchical"]  # adaptive: 0.0008 m lower, seeds interleaved
-    text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
-    assert ("No change to AMP lowers the error distinguishably from amp; the largest lowering "
-            "is adaptive (0.0008 m lower") in text
-    assert "Task reward (heading following): adaptive 0.850, amp 0.900." in text
+    assert "Interim" not in text and "Bonferroni" not in text
     interim = answer(summary, "walking/dtw_local_pose_error_m", "x (m)", "10M", 3)
     assert interim.startswith("**Interim: 3 run(s) still to run.**")
 
@@ -379,23 +382,22 @@ def test_provenance_names_the_machine() -> None:
     assert seg["commit"] is None or len(seg["commit"]) == 40
 
 
-def test_one_seed_a_side_claims_no_ordering() -> None:
+def test_one_seed_a_side_is_undecided() -> None:
     from motionprior.eval.report import summarise
-    from motionprior.eval.verdicts import separated, verdict
+    from motionprior.eval.verdicts import verdict
 
-    assert not separated([0.06], [0.09]) and separated([0.06, 0.07], [0.09, 0.08])
     summary = summarise([{"variant": "amp", "seed": 0, "run": "/nonexistent/a",
                           "walking/dtw_local_pose_error_m": 0.09},
                          {"variant": "adaptive", "seed": 0, "run": "/nonexistent/b",
                           "walking/dtw_local_pose_error_m": 0.06}])
-    line = verdict("adaptive", summary["adaptive"])
-    assert line == ("0.0300 m lower than amp, p = 1.000, g undefined: not distinguishable "
-                    "from amp")
+    assert verdict("adaptive", summary["adaptive"]) == (
+        "undecided (too few seeds for an interval), g undefined")
 
 
-def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0() -> None:
+def test_three_paired_seeds_cannot_resolve_and_an_interval_with_0_bounds_the_difference(
+        ) -> None:
     from motionprior.eval.report import summarise
-    from motionprior.eval.verdicts import answer, is_real, verdict
+    from motionprior.eval.verdicts import verdict
 
     def runs(variant, values):
         return [{"variant": variant, "seed": i, "run": f"/nonexistent/{variant}{i}",
@@ -403,28 +405,19 @@ def test_three_seeds_a_side_resolve_only_when_apart_and_the_interval_excludes_0(
                 for i, v in enumerate(values)]
 
     summary = summarise(runs("amp", [0.090, 0.092, 0.094])
-                        + runs("hierarchical", [0.070, 0.072, 0.074])  # apart, narrow
-                        + runs("adaptive", [0.0, 0.05, 0.089])  # apart, wide interval
-                        + runs("normadv", [0.070, 0.072, 0.091]))  # one seed among amp's
-    h, a, n = (summary[v]["vs_amp"] for v in ("hierarchical", "adaptive", "normadv"))
-    # every relabelling of 3 vs 3 seeds: 20; the two extreme ones give p = 0.1
-    assert h["p"] == a["p"] == 0.1 and h["seeds"] == [3, 3]
-    # Welch: se = sqrt(2 * 4e-6 / 3) = 0.001633, df = 4, t = 2.776 -> 0.00453 m
-    assert abs(h["diff_ci95"][0] + 0.02) < 1e-12 and abs(h["diff_ci95"][1] - 0.004533) < 1e-5
-    assert is_real(h) and not is_real(a) and not is_real(n)
-    assert verdict("hierarchical", summary["hierarchical"]).endswith(
-        "every seed on the same side of every amp seed: a real difference at this budget")
-    assert verdict("adaptive", summary["adaptive"]).endswith(
-        "every seed on the same side of every amp seed, but the 95% interval includes 0: "
-        "not distinguishable from amp")
-    text = answer(summary, "walking/dtw_local_pose_error_m", "DTW vs walk (m)", "10M")
-    assert ("resolved at this budget: hierarchical (0.0200 m lower, 95% CI -0.0245 to "
-            "-0.0155 m, p = 0.100)") in text
-    # with 3 seeds a side no permutation p can pass 0.05 / 3
-    assert ("No 'resolved' difference here survives a Bonferroni correction over the 3 "
-            "comparisons with amp (it needs p < 0.017; their permutation p is 0.100 or "
-            "more).") in text
-
+                        + runs("hierarchical", [0.070, 0.072, 0.074])  # 20 mm below, r = 1
+                        + runs("adaptive", [0.088, 0.094, 0.090]))  # around amp
+    h, a = summary["hierarchical"]["vs_amp"], summary["adaptive"]["vs_amp"]
+    # 3 pairs: 8 sign flips, the smallest two-sided p is 2/8; Holm over 2 arms
+    assert h["analysis"] == "paired" and h["p_test"] == pytest.approx(0.25)
+    assert h["decision"] == "unresolved" and a["decision"] == "none"
+    assert verdict("hierarchical", summary["hierarchical"]).startswith(
+        "20.0 mm lower, not resolved after the correction (95% interval -20.0 "
+        "to -20.0 mm, Holm p = 0.500)")
+    # adaptive - amp per seed: -2, +2, -4 mm: mean -1.33, sd 3.06, t(0.975, 2) = 4.303
+    far = 1.3333 + 4.302653 * 3.05505 / 3**0.5
+    assert verdict("adaptive", summary["adaptive"]).startswith(
+        f"no difference larger than {far:.1f} mm")
 
 
 def test_playback_is_0_on_the_training_clip_and_the_gap_to_another() -> None:
@@ -502,10 +495,36 @@ def test_the_holm_answer_says_lowers_raises_or_no_difference_larger_than_x() -> 
     text = holm_answer(summary)
     # 8 pairs, every hierarchical seed 10 mm below its amp seed: sign flips p = 2/256;
     # Holm over 2 arms: 2 x 0.0078 = 0.016
-    assert text.startswith("Holm-corrected over the 2 arms compared with amp (paired by seed)")
-    assert "hierarchical lowers it by 10.0 mm (95% interval" in text
+    assert text.startswith("Holm-corrected over the 2 arm(s) the answer is about (paired by "
+                           "seed)")
+    assert "hierarchical lowers the error by 10.0 mm (95% interval" in text
     assert "Holm p = 0.016)" in text
     # adaptive = amp + noise (mean 0): the interval's far end bounds the difference
     d = np.array(noise)
     far = 1000 * (abs(d.mean()) + 2.364624 * d.std(ddof=1) / 8**0.5)  # t(0.975, 7)
     assert f"adaptive: no difference larger than {far:.1f} mm" in text
+
+
+def test_a_seed_gives_every_walking_arm_the_same_starts_and_initial_policy() -> None:
+    """The pairing the analysis relies on: under one seed amp, adaptive and hierarchical start
+    from the same worlds and the same policy weights (their observations have one shape);
+    another seed starts elsewhere."""
+    from motionprior.cli.compare_cmd import CompareArgs, run_config
+    from motionprior.train.data import build_library
+    from motionprior.train.trainer import Trainer
+
+    args = CompareArgs(num_envs=4, nthread=1, budget="8k")
+    library = build_library("walk")
+
+    def start(variant: str, seed: int) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        t = Trainer(run_config(variant, "walking", seed, args), library)
+        return t.obs.clone(), [p.detach().clone() for p in t.ppo.policy.parameters()]
+
+    obs, weights = start("amp", 3)
+    for variant in ("adaptive", "hierarchical"):
+        o, w = start(variant, 3)
+        assert torch.equal(o, obs) and all(torch.equal(a, b) for a, b in zip(w, weights,
+                                                                               strict=True))
+    o, w = start("amp", 4)
+    assert not torch.equal(o, obs)
+    assert not all(torch.equal(a, b) for a, b in zip(w, weights, strict=True))

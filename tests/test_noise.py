@@ -34,6 +34,26 @@ def test_textbook_power() -> None:
     assert math.isnan(noise.min_difference(1.0, 1, 1))
 
 
+def test_paired_power_and_what_the_scores_resolve() -> None:
+    # one-sample t-test on paired differences: 34 pairs detect 0.5 sd with 80 % power
+    assert noise.power(0.5, 1.0, 34, 1, paired=True) >= 0.8
+    assert noise.power(0.5, 1.0, 33, 1, paired=True) < 0.8
+    scores = {"amp": {0: 1.0, 1: 2.0, 2: 3.0}, "adaptive": {0: 1.4, 1: 2.6, 2: 3.5},
+              "hierarchical": {0: 1.0, 1: 2.1, 2: 2.9, 7: 5.0}}  # seed 7: no amp pair
+    a = noise.achieved(scores, ["adaptive", "hierarchical"], comparisons=2)
+    # pooled within-arm variance: amp 1.0, adaptive 1.11 (2 df each), hierarchical
+    # (sum of squares about 2.75 over 3 df)
+    hier = sum((x - 2.75) ** 2 for x in (1.0, 2.1, 2.9, 5.0))
+    assert a["v_scores"] == pytest.approx((2 * 1.0 + 2 * 1.11 + hier) / 7, abs=1e-9)
+    assert a["df_scores"] == 7
+    # differences from amp: adaptive 0.4, 0.6, 0.5 and hierarchical 0, 0.1, -0.1 (0.01 each)
+    assert a["v_diff"] == pytest.approx(0.01) and a["df_diff"] == 4
+    assert a["seeds"] == 3 and a["pairs"] == 3  # medians of (3, 4) rounded down, of (3, 3)
+    assert noise.power(a["unpaired_m"], a["v_scores"], 3, 2) == pytest.approx(0.8, abs=1e-6)
+    assert noise.power(a["paired_m"], a["v_diff"], 3, 2, paired=True) == pytest.approx(
+        0.8, abs=1e-6)
+
+
 def test_budget_separates_the_three_parts() -> None:
     entries = [_entry("amp", 0.060, seed2=0.062), _entry("amp", 0.070, seed2=0.068),
                _entry("amp", 0.080), _entry("hierarchical", 0.050), _entry("hierarchical", 0.054)]

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import integrate, optimize, stats
 
 
 def walking_key(key: str) -> str:
@@ -89,23 +89,52 @@ def run_variance(b: dict, checkpoints: int) -> float:
 
 
 def power(delta: float, variance: float, seeds: int, comparisons: int,
-          alpha: float = 0.05) -> float:
-    """Power of the two-sided two-sample t-test (seeds a side) to detect `delta`."""
-    df = 2 * seeds - 2
+          alpha: float = 0.05, paired: bool = False) -> float:
+    """Power of the two-sided two-sample t-test (seeds a side) to detect `delta`; `paired`:
+    of the one-sample t-test on `seeds` paired differences whose variance is `variance`.
+    The noncentral t's tails are integrated over the chi-square of the variance estimate
+    (scipy's `nct` is inaccurate at 1-2 degrees of freedom and far in its tails)."""
+    df = seeds - 1 if paired else 2 * seeds - 2
     crit = stats.t.ppf(1 - alpha / comparisons / 2, df)
-    ncp = delta / math.sqrt(2 * variance / seeds)
-    p = float(stats.nct.sf(crit, df, ncp) + stats.nct.cdf(-crit, df, ncp))
-    return p if math.isfinite(p) else float(ncp > crit)  # scipy's nct fails far out
+    ncp = delta / math.sqrt((1 if paired else 2) * variance / seeds)
+
+    def rejected(v: float) -> float:  # P(|Z + ncp| > crit sqrt(v / df)) given V = v
+        c = crit * math.sqrt(v / df)
+        return (stats.norm.sf(c - ncp) + stats.norm.cdf(-c - ncp)) * stats.chi2.pdf(v, df)
+
+    return float(min(1.0, integrate.quad(rejected, 0, math.inf, limit=200)[0]))
 
 
-def min_difference(variance: float, seeds: int, comparisons: int, target: float = 0.8
-                   ) -> float:
+def min_difference(variance: float, seeds: int, comparisons: int, target: float = 0.8,
+                   paired: bool = False) -> float:
     """The smallest difference resolved with `target` power; nan when undefined."""
     if seeds < 2 or not math.isfinite(variance) or variance <= 0:
         return float("nan")
     sd = math.sqrt(variance)
-    return float(optimize.brentq(lambda d: power(d, variance, seeds, comparisons) - target,
-                                 1e-9 * sd, 50 * sd))
+    return float(optimize.brentq(
+        lambda d: power(d, variance, seeds, comparisons, paired=paired) - target,
+        1e-9 * sd, 50 * sd))
+
+
+def achieved(scores: dict[str, dict[int, float]], family: list[str], comparisons: int
+             ) -> dict:
+    """What the comparison's own run scores resolve with 80 % power: `scores` maps each arm
+    to {seed: score}; unpaired from the pooled within-arm variance of the scores (amp and the
+    family), paired from the pooled variance of the family's per-seed differences from amp,
+    each at the family's median seed count."""
+    arms = [a for a in ("amp", *family) if a in scores]
+    v_scores, df_scores = _pooled([list(scores[a].values()) for a in arms])
+    amp = scores.get("amp", {})
+    diffs = [[v - amp[s] for s, v in scores[a].items() if s in amp] for a in family
+             if a in scores]
+    v_diff, df_diff = _pooled(diffs)
+    n = int(np.median([len(scores[a]) for a in family if a in scores])) if diffs else 0
+    pairs = int(np.median([len(d) for d in diffs])) if diffs else 0
+    return {"v_scores": v_scores, "df_scores": df_scores, "v_diff": v_diff,
+            "df_diff": df_diff, "seeds": n, "pairs": pairs,
+            "unpaired_m": min_difference(v_scores, n, comparisons) if n else float("nan"),
+            "paired_m": (min_difference(v_diff, pairs, comparisons, paired=True) if pairs
+                         else float("nan"))}
 
 
 def seeds_for(delta: float, variance: float, comparisons: int, target: float = 0.8,

@@ -21,8 +21,8 @@ from motionprior.eval.stats import (
     welch_diff_ci95,
     welch_p,
 )
-from motionprior.eval.verdicts import FALLS, answer, comparisons, fmt, separated, verdict
-from motionprior.eval.versus import IQM_SEEDS, against_amp, against_table, holm_answer, paired
+from motionprior.eval.verdicts import FALLS, WALKING_TASK, answer, fmt, verdict
+from motionprior.eval.versus import IQM_SEEDS, against_amp, against_table, family, paired
 from motionprior.motion.io import reference_name
 
 LABELS = {"dtw_local_pose_error_m": "DTW vs training clip (m)",
@@ -69,7 +69,8 @@ def metric_groups(results: list[dict], primary: str, training: str = ""
     refs = sorted(k for k in present if k.startswith("dtw_local_pose_error_m/")
                   and k != f"dtw_local_pose_error_m/{training}")
     dtw = ["dtw_local_pose_error_m", *refs]
-    walking = [primary] + [WALKING + k for k in dtw if WALKING + k != primary] + [FALLS]
+    walking = [primary] + [WALKING + k for k in dtw if WALKING + k != primary] + [FALLS,
+                                                                                   WALKING_TASK]
     task = [*refs, "dtw_local_pose_error_m", "fall_rate", "task_reward",
             "heading_speed_error_mps", "heading_direction_error_rad"]
     world = ["dtw_pose_error_m", "pose_error_m", "local_pose_error_m"]
@@ -121,7 +122,7 @@ def summarise(results: list[dict], primary: str = "walking/dtw_local_pose_error_
             a, b = entry[primary]["values"], base["values"]
             entry["vs_amp"] = {"diff_ci95": welch_diff_ci95(a, b), "p": permutation_p(a, b),
                                "welch_p": welch_p(a, b), "hedges_g": hedges_g(a, b),
-                               "separated": separated(a, b), "seeds": [len(a), len(b)],
+                               "seeds": [len(a), len(b)],
                                "paired": paired(entry[primary], base)}
     against_amp(out, primary)
     return out
@@ -214,8 +215,27 @@ def _beside(results: list[dict], borrowed: list[dict], primary: str) -> str:
     return " ".join(out)
 
 
+def _achieved(summary: dict[str, dict], primary: str, arms: int) -> tuple[dict, str]:
+    """What this comparison's own run scores resolve (`noise.achieved`), and its sentence."""
+    scores = {v: dict(zip(e[primary]["seeds"], e[primary]["values"], strict=True))
+              for v, e in summary.items() if v not in noise.BASELINES and primary in e}
+    answered = family(summary)
+    a = noise.achieved(scores, answered, arms)
+    if not (answered and math.isfinite(a["unpaired_m"])):
+        return a, ""
+    analysis = summary[answered[0]]["vs_amp"]["analysis"]
+    text = (f"Achieved, from this comparison's own run scores: their within-arm sd is "
+            f"{1000 * math.sqrt(a['v_scores']):.1f} mm ({a['df_scores']} df), so {a['seeds']} "
+            f"seeds per arm resolve {1000 * a['unpaired_m']:.1f} mm unpaired")
+    if math.isfinite(a["paired_m"]):
+        text += (f"; the per-seed differences from amp have sd "
+                 f"{1000 * math.sqrt(a['v_diff']):.1f} mm ({a['df_diff']} df), so "
+                 f"{a['pairs']} pairs resolve {1000 * a['paired_m']:.1f} mm paired")
+    return a, text + f" (80 % power at 0.05 / {arms}; the analysis above is {analysis})."
+
+
 def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
-           arms: int) -> tuple[list[str], dict, str]:
+           arms: int, summary: dict[str, dict]) -> tuple[list[str], dict, str]:
     """The noise budget section, its numbers, and the answer's sentence on resolving power."""
     b = noise.budget(results, primary, borrowed)
     k = b["checkpoints_per_run"]
@@ -231,7 +251,7 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
 
     score = (f"the mean of {k} final checkpoints" if k > 1 else "the final policy alone")
     lines = ["## Noise budget", "", f"Primary metric, {primary}; sd in mm; the AMP arms "
-             f"({', '.join(noise.BASELINES)} left out: its spread is its own).", "",
+             f"({' and '.join(noise.BASELINES)} left out: their spread is their own).", "",
              "| source | sd (mm) | degrees of freedom | measured by |", "| --- | --- | --- | --- |",
              f"| evaluation seed | {mm(b['v_eval'])} | {b['df_eval']} | final policies on "
              "evaluation seeds 1234 and 4321 |",
@@ -255,7 +275,7 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
     if math.isfinite(design):
         five = b["seeds_for_5mm_mean_of_5"]
         power = (f"This design ({seeds} seeds per arm, each run scored by {score}, "
-                 f"Bonferroni over {arms} comparisons) resolves differences of "
+                 f"tested at Holm's strictest level 0.05 / {arms}) resolves differences of "
                  f"{1000 * design:.1f} mm with 80 % power (two-sided 0.05); 5 mm would need "
                  f"{b['seeds_for_5mm'] or 'over 200'} seeds per arm"
                  + (f", or {five} with each run scored by the mean of 5 final checkpoints"
@@ -263,7 +283,9 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
         lines += [power + f" Uncorrected: {1000 * b['min_difference_uncorrected_m']:.1f} mm. "
                   "Checkpoints are treated as independent draws, so averaging them is credited "
                   "at most.", ""]
-    sentence = " ".join(x for x in (beside, power) if x)
+    b["achieved"], reached = _achieved(summary, primary, arms)
+    lines += [reached, ""] if reached else []
+    sentence = " ".join(x for x in (beside, power, reached) if x)
     return lines, b, sentence
 
 
@@ -280,7 +302,7 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     groups = metric_groups(results, primary, training)
     labels = {k: n for g in groups.values() for k, n in g}
     noise_lines, budget, power = _noise(results, list(borrowed), primary, args.seeds,
-                                        comparisons(summary))
+                                        max(1, len(family(summary))), summary)
     jsonio.write(out / "results.json", {"runs": results, "summary": summary,
                                         "playback": playback, "noise": budget})
     title = f"# Comparison: {args.variants} (task {args.task}, motion {args.motion}"
@@ -344,23 +366,12 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
               "its selection seed, by the evaluator of the code that trained the run; "
               "heading-frame DTW against the training clip) without falls, and without falls "
               "at or below the DTW threshold; median over the seeds that reached it.", ""]
-    lines += ["Against amp: difference of means with its 95% Welch interval, an exact "
-              "two-sided permutation p over all relabellings of the per-seed values (with 3 "
-              "seeds a side the smallest p is 0.1, with 5 it is 0.008), Hedges' g. 'Real' "
-              "needs an interval that excludes 0 and, besides, p < 0.05 or, with at least 3 "
-              "seeds a side, p at its floor of 0.1: every seed of the arm on one side of every "
-              f"amp seed (the line says so). {comparisons(summary)} arms are compared with "
-              "amp; the answer says which claims survive a Bonferroni correction.", ""]
     lines += against_table(summary, primary)
     lines += _per_seed(results, primary, labels[primary])
     lines += noise_lines
-    paragraph = " ".join(x for x in (
-        answer(summary, primary, labels[primary], args.budget, len(remaining), playback,
-               power), holm_answer(summary)) if x)
+    paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),
+                       playback, power)
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
-    against = [f"- {v}: {verdict(v, e)}" for v, e in summary.items() if "vs_amp" in e]
-    if against:
-        lines += ["Each arm against amp:", "", *against, ""]
     if plot_bands(arm_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
                   out / "learning_curves.png"):
         lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
