@@ -296,8 +296,29 @@ def test_bench_train_reports_both_rates_and_the_profile(capsys):
     assert sum(shares) == pytest.approx(100, abs=0.6) and all(x > 0 for x in shares)
     ms = [float(r[-2]) for r in rows]
     assert sum(ms[:-1]) == pytest.approx(ms[-1], abs=0.2 * len(ms))
+    assert "GFLOP of matmuls per iteration" in out  # the update's compute bound
     assert torch.get_num_threads() == threads  # the bench leaves the process as it was
     assert main(["bench", "train", "--preset", "nope"]) == 2
+
+
+def test_update_bound_counts_the_update_matmuls_by_hand(monkeypatch):
+    from types import SimpleNamespace
+
+    from motionprior.cli import bench_bound
+    from motionprior.rl.networks import ActorCritic
+
+    policy = ActorCritic(10, 3, actor_hidden=(8, 4), critic_hidden=(8, 4), num_values=2)
+    trainer = SimpleNamespace(ppo=SimpleNamespace(policy=policy), device=torch.device("cpu"),
+                              cfg=SimpleNamespace(num_steps=4, ppo=SimpleNamespace(num_epochs=3)),
+                              env=SimpleNamespace(num_envs=2))
+    # actor 10*8 + 8*4 + 4*3, critic 10*8 + 8*4 + 4*2 multiply-adds; x6 FLOP, 8 samples, 3 epochs
+    assert bench_bound.update_flop(trainer) == 6 * (124 + 120) * 8 * 3
+    assert bench_bound.matmul_rate(torch.device("cpu"), n=64, repeats=2) > 0
+    monkeypatch.setattr(bench_bound, "matmul_rate", lambda device: 35136.0)  # 1 s of update
+    b = bench_bound.update_bound(trainer, {"physics": 0.3, "env": 0.1, "ppo": 2.0}, 0.1)
+    assert b["update_flops"] == pytest.approx(35136 / 2.0)
+    assert b["update_s_at_matmul_rate"] == pytest.approx(1.0)
+    assert b["ratio_at_matmul_rate"] == pytest.approx(0.1 * 2.4 / (0.4 + 1.0))
 
 
 def test_bench_physics_only_replays_the_env_targets():
@@ -433,3 +454,21 @@ def test_reset_worlds_observations_are_the_full_observations_rows(library, track
     assert torch.equal(new[ids], full[ids])
     keep = np.setdiff1d(np.arange(12), ids)
     assert torch.equal(new[keep], obs[keep]) and not torch.equal(new[ids], obs[ids])
+
+
+def test_the_cli_sets_openmp_threads_to_sleep_before_torch_loads():
+    """`OMP_WAIT_POLICY` only counts if set before torch (libgomp) loads: the CLI's main sets
+    it and imports torch lazily; a policy the user set is kept."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; from motionprior.cli.main import main; "
+            "assert 'torch' not in sys.modules, 'torch loaded before main ran'; "
+            "main(['--help']); import os; print(os.environ['OMP_WAIT_POLICY'])")
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    for given, expected in ((None, "PASSIVE"), ("ACTIVE", "ACTIVE")):
+        run_env = env if given is None else {**env, "OMP_WAIT_POLICY": given}
+        out = subprocess.run([sys.executable, "-c", code], env=run_env, capture_output=True,
+                             text=True, check=True).stdout
+        assert out.strip().splitlines()[-1] == expected

@@ -24,6 +24,7 @@ import torch
 import tyro
 
 from motionprior import jsonio
+from motionprior.cli.bench_bound import bound_line, update_bound
 from motionprior.cli.bench_physics import PhysicsBench, bench_physics
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import TaskConfig
@@ -238,7 +239,7 @@ def bench_train(args: TrainBench) -> int:
     spent = {k: (trainer.timing[k] - start[k]) / args.iterations for k in trainer.timing}
     ratios = [t / p for t, p in zip(train_sps, phys_sps, strict=True)]
     ratio = statistics.median(ratios)
-    eval_s = 0.0
+    eval_s, bound = 0.0, {}
     if args.profile and lead and cfg.eval_every:
         tic = time.perf_counter()
         evaluate_trainer(trainer)
@@ -258,6 +259,8 @@ def bench_train(args: TrainBench) -> int:
     print("  time shares: " + ", ".join(f"{k} {v / total:.0%}" for k, v in spent.items()))
     if args.profile:
         print(_profile_table(spent, eval_s, cfg.eval_every))
+        bound = update_bound(trainer, spent, ratio)
+        print(bound_line(bound))
     if trainer.inputs:
         print(_feature_saving(trainer, spent["windows"]))
     if args.json_out:
@@ -265,7 +268,8 @@ def bench_train(args: TrainBench) -> int:
             "ranks": world, "nthread": trainer.env.cfg.nthread, "preset": args.preset,
             "training_sps": statistics.median(train_sps),
             "physics_sps": statistics.median(phys_sps), "ratio": ratio,
-            "stages_s": spent, "evaluation_s": eval_s, "eval_every": cfg.eval_every}))
+            "stages_s": spent, "evaluation_s": eval_s, "eval_every": cfg.eval_every,
+            **bound}))
     return 0
 
 

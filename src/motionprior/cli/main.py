@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 
@@ -93,6 +94,12 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # Torch's OpenMP threads spin for a while after each parallel region by default, on the
+    # cores MuJoCo's thread pool steps the worlds on: on 2 cores that slowed a training
+    # iteration's physics ~25 % (`bench train --profile`, results/efficiency). Sleeping instead
+    # changes no number, only who waits. Read once, when torch loads (lazily, below); a
+    # policy the user set stands.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = _commands()
     if not argv or argv[0] in ("-h", "--help"):

@@ -1,0 +1,61 @@
+"""How fast the PPO update could be here: its matrix-multiply work against the rate this
+machine reaches on one large matmul, and the training / physics ratio that rate would give
+with every other stage as measured. It tells a slow implementation from a compute bound."""
+
+from __future__ import annotations
+
+import time
+
+import torch
+from torch import nn
+
+
+def linear_macs(module: nn.Module) -> int:
+    """Multiply-adds per sample of one forward pass through the module's linear layers."""
+    return sum(m.in_features * m.out_features for m in module.modules()
+               if isinstance(m, nn.Linear))
+
+
+def update_flop(trainer) -> float:
+    """Matmul FLOP of one PPO update: actor and critic, forward (2 per multiply-add) and
+    backward (twice the forward: gradients of the weights and of the inputs), over every
+    sample of the rollout in every epoch. Elementwise work, the optimiser and the first
+    layer's unneeded input gradient are left out, so this slightly overstates the work."""
+    policy = trainer.ppo.policy
+    macs = linear_macs(policy.actor) + linear_macs(policy.critic)
+    samples = trainer.cfg.num_steps * trainer.env.num_envs
+    return 6.0 * macs * samples * trainer.cfg.ppo.num_epochs
+
+
+def matmul_rate(device: torch.device, n: int = 2048, repeats: int = 10) -> float:
+    """FLOP/s of an n x n float32 matmul on `device`, after two untimed ones."""
+    a, b = torch.randn(n, n, device=device), torch.randn(n, n, device=device)
+    for _ in range(2):
+        a @ b
+    sync = torch.cuda.synchronize if device.type == "cuda" else (lambda: None)
+    sync()
+    tic = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    sync()
+    return 2.0 * n**3 * repeats / (time.perf_counter() - tic)
+
+
+def update_bound(trainer, spent: dict[str, float], ratio: float) -> dict[str, float]:
+    """The update's matmul FLOP per iteration, its achieved FLOP/s, the matmul rate here, the
+    update's time at that rate, and the measured training / physics `ratio` scaled to an
+    iteration whose update took that time, every other stage as measured (`spent`: seconds
+    per iteration per stage)."""
+    flop, rate = update_flop(trainer), matmul_rate(trainer.device)
+    at_rate, total = flop / rate, sum(spent.values())
+    return {"update_flop": flop, "update_flops": flop / spent["ppo"], "matmul_flops": rate,
+            "update_s_at_matmul_rate": at_rate,
+            "ratio_at_matmul_rate": ratio * total / (total - spent["ppo"] + at_rate)}
+
+
+def bound_line(b: dict[str, float]) -> str:
+    return (f"  PPO update            {b['update_flop'] / 1e9:.1f} GFLOP of matmuls per "
+            f"iteration at {b['update_flops'] / 1e9:.0f} GFLOP/s (a 2048² matmul here: "
+            f"{b['matmul_flops'] / 1e9:.0f} GFLOP/s); at that rate it would take "
+            f"{1000 * b['update_s_at_matmul_rate']:.0f} ms and the ratio be "
+            f"{b['ratio_at_matmul_rate']:.2f}")
