@@ -15,6 +15,10 @@ Distributed training (issue 15) left all three unchanged on one process, and so 
 31's exact speed-ups and issue 32's ADD code. Issue 31's new defaults (reference-state resets
 only, initial std 0.1) changed all three by design: eafb5a5be014470c, 4a348a0204752c41,
 ceae9d3b1460bbd9; ADD (issue 32, the fourth line) starts at 67ce5af8c0d71c63.
+The hashes depend on the CPU's floating-point kernels: those above are from Intel Xeon
+machines; on an AMD EPYC machine (2026-12-23) the same code (12aef2a, and 880fb5e with either
+OpenMP wait policy) gives f69d882b71fd7539, 60444cfacaad348d, 588962784037bce6,
+adde4d60c28efa2d. Compare hashes from one machine only.
 """
 
 from __future__ import annotations

@@ -92,8 +92,8 @@ def _target(s: dict) -> str:
 def bench_rows(plan: dict, root: Path) -> list[str]:
     out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio "
            "(median of the iterations' where measured so) | PPO update: matmul GFLOP/s "
-           "achieved / a 2048² matmul's | ratio with the update at the matmul's rate |",
-           "| --- | --- | --- | --- | --- | --- | --- |"]
+           "achieved / a 2048² matmul's | ratio with the update at the matmul's rate | machine |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for b in plan.get("bench", []):
         r = json.loads((root / b["file"]).read_text())
         out.append(f"| {b['what']} | {b['label']} | {r.get('training_sps', float('nan')):,.0f}"
@@ -101,7 +101,7 @@ def bench_rows(plan: dict, root: Path) -> list[str]:
                    f"{_f(r.get('ratio', r['training_sps'] / r['physics_sps']), 2)} | "
                    + (f"{r['update_flops'] / 1e9:.0f} / {r['matmul_flops'] / 1e9:.0f} | "
                       f"{r['ratio_at_matmul_rate']:.2f}" if "update_flops" in r else "– | –")
-                   + " |")
+                   + f" | {r.get('cpu', 'not recorded (bench files before 2026-12-23)')} |")
     return out
 
 

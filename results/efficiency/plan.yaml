@@ -147,18 +147,20 @@ notes: |
     machine), ratio about 0.47: fewer, larger env calls, but still below 0.7. Its training
     run (half the rollout horizon per iteration) was not run: the session ended first, and
     the ratio it could buy does not reach the target.
-  - Threads (2026-12-23): torch's OpenMP threads spin after each parallel region by default,
-    on the cores MuJoCo's pool steps the worlds on. With them sleeping (`OMP_WAIT_POLICY`
-    PASSIVE, now set by the CLI unless the user set it) a training iteration's physics took
-    about 255-265 ms instead of 325-360 and its observations about 67 ms instead of 86-100,
-    in the two back-to-back pairs above and two more unprofiled ones; the ratio rose from
-    0.37-0.39 to 0.41-0.43. Numbers are unchanged (only waiting changes).
-  - The update's bound (same pairs): the PPO update does 10.9 GFLOP of matrix products per
-    iteration and runs at 53-68 GFLOP/s of them, against about 175 GFLOP/s for a bare 2048²
-    product here; if the whole update ran at that rate (about 62 ms, the elementwise work,
-    loss and optimiser free), the ratio would be 0.45-0.55. So 0.7 is out of reach on these
-    2 cores at the default networks, epochs and worlds, whatever the implementation: it
-    needs less learning compute per sample or more cores per learner.
+  - Threads (2026-12-23, an AMD EPYC machine, the bench files record it): torch's OpenMP
+    threads spin after each parallel region by default, on the cores MuJoCo's pool steps the
+    worlds on. With them sleeping (`OMP_WAIT_POLICY` PASSIVE, now set by the CLI unless the
+    user set it) a training iteration's physics and its observations took a fifth less time
+    in both back-to-back pairs of the table (and in two earlier pairs, whose files these
+    replace), and end-to-end samples/s rose by a tenth to a fifth; the ratio rose less,
+    because the physics-only replay gains too. No number of a run changes (only waiting
+    does: the behaviour hashes are the same either way).
+  - The update's bound (same pairs): if the whole PPO update ran at a bare 2048² matmul's
+    rate on this machine, its matrix products alone at that rate and its elementwise work,
+    loss and optimiser free, the ratio would still be about half (the table's last
+    column). So 0.7 is out of reach on these 2 cores at the default networks, epochs and
+    worlds, however the update is written: it needs less learning compute per sample or more
+    cores per learner.
   - No solver setting is both faster and equivalent to today's: the capped Newton solver is
     identical but not faster (its solve converges in one or two iterations anyway), PGS and a
     4-iteration cap are faster but move foot contacts.

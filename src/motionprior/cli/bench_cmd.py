@@ -28,6 +28,7 @@ from motionprior.cli.bench_bound import bound_line, update_bound
 from motionprior.cli.bench_physics import PhysicsBench, bench_physics
 from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
 from motionprior.env.tasks import TaskConfig
+from motionprior.train.provenance import cpu_model
 
 
 @dataclass(frozen=True)
@@ -96,9 +97,9 @@ class TrainBench:
 def _header(nthread: int) -> str:
     cores = usable_cores()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"simulation threads {nthread or cores} of {cores} usable cores, torch threads "
-            f"{torch.get_num_threads()}; load average {load:.2f} (other processes on these "
-            f"cores lower both columns)")
+    return (f"{cpu_model()}: simulation threads {nthread or cores} of {cores} usable cores, "
+            f"torch threads {torch.get_num_threads()}; load average {load:.2f} (other processes "
+            "on these cores lower both columns)")
 
 
 class RecordedTargets:
@@ -265,7 +266,8 @@ def bench_train(args: TrainBench) -> int:
         print(_feature_saving(trainer, spent["windows"]))
     if args.json_out:
         args.json_out.write_text(jsonio.dumps({
-            "ranks": world, "nthread": trainer.env.cfg.nthread, "preset": args.preset,
+            "cpu": cpu_model(), "ranks": world, "nthread": trainer.env.cfg.nthread,
+            "preset": args.preset,
             "training_sps": statistics.median(train_sps),
             "physics_sps": statistics.median(phys_sps), "ratio": ratio,
             "stages_s": spent, "evaluation_s": eval_s, "eval_every": cfg.eval_every,
