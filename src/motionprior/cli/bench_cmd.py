@@ -250,7 +250,8 @@ def bench_train(args: TrainBench) -> int:
     print(f"preset {args.preset}: N={trainer.env.num_envs} x {cfg.num_steps} steps, "
           f"{args.iterations} timed iterations (medians), reward={cfg.reward}, "
           f"variant={cfg.variant}, task={cfg.env.task.name}")
-    print(f"  ranks                  {world:>10}  ({trainer.env.cfg.nthread} simulation "
+    threads = trainer.env.cfg.nthread or usable_cores()  # 0: all usable cores
+    print(f"  ranks                  {world:>10}  ({threads} simulation "
           "thread(s) each; samples/s below are of all ranks)")
     print(f"  training (end to end)  {statistics.median(train_sps):>10,.0f} samples/s")
     print(f"  physics only           {statistics.median(phys_sps):>10,.0f} samples/s")
