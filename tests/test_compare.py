@@ -473,8 +473,8 @@ def test_the_plan_is_seed_major_with_fewer_tracking_seeds_and_the_design_heads_t
                          dataset=None, reference=(), design=design)
     write_report(ns, runs, remaining=("amp-s3",))
     text = (tmp_path / "report.md").read_text()
-    assert ("## Design (fixed before the first run)\n\nArms: amp, tracking. Seeds: 5 "
-            "(tracking 3).\n") in text
+    assert ("## Design (fixed before the first run; amendments, if any, at its end)\n\n"
+            "Arms: amp, tracking. Seeds: 5 (tracking 3).\n") in text
     assert "Budget per run: 5M; 5 seed(s) (tracking 3)." in text
 
 

@@ -276,7 +276,7 @@ def main(argv: list[str]) -> int:
                      playback(args, results, references), borrowed)
         print(f"report: {args.out / 'report.md'}")
         if args.commit and not args.report_only:
-            git_commit([args.out / n for n in ("report.md", "results.json", PLAYBACK)
+            git_commit([args.out / n for n in ("report.md", "summary.md", "results.json", PLAYBACK)
                         if (args.out / n).exists()]
                        + [p for p in args.out.glob("*.png")], f"compare {args.out.name}: report")
     else:

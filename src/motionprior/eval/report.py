@@ -335,8 +335,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
              *_setup(results), ""]
     design = getattr(args, "design", None)
     if design is not None:  # fixed before the first run
-        lines += ["## Design (fixed before the first run)", "", Path(design).read_text().strip(),
-                  ""]
+        lines += ["## Design (fixed before the first run; amendments, if any, at its end)", "",
+                  Path(design).read_text().strip(), ""]
     if remaining:
         lines += [f"**Incomplete**: {len(remaining)} run(s) still to run: "
                   f"{', '.join(remaining)}.", ""]
