@@ -20,6 +20,8 @@ from pathlib import Path
 
 import yaml
 
+from motionprior.cli.bench_bound import ratio_if
+
 WORLD = "dtw_pose_error_m"  # world axes, against the training clip (samples-to-0.05's)
 HEADING = "dtw_local_pose_error_m"  # the same in the heading frame: the study's measure
 LAST = 10
@@ -92,8 +94,9 @@ def _target(s: dict) -> str:
 def bench_rows(plan: dict, root: Path) -> list[str]:
     out = ["| measurement | setting | training samples/s | physics-only samples/s | ratio "
            "(median of the iterations' where measured so) | PPO update: matmul GFLOP/s "
-           "achieved / a 2048² matmul's | ratio with the update at the matmul's rate | machine |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "achieved / a 2048² matmul's | ratio with the update at the matmul's rate | ratio with "
+           "no update at all | machine |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for b in plan.get("bench", []):
         r = json.loads((root / b["file"]).read_text())
         out.append(f"| {b['what']} | {b['label']} | {r.get('training_sps', float('nan')):,.0f}"
@@ -101,6 +104,8 @@ def bench_rows(plan: dict, root: Path) -> list[str]:
                    f"{_f(r.get('ratio', r['training_sps'] / r['physics_sps']), 2)} | "
                    + (f"{r['update_flops'] / 1e9:.0f} / {r['matmul_flops'] / 1e9:.0f} | "
                       f"{r['ratio_at_matmul_rate']:.2f}" if "update_flops" in r else "– | –")
+                   + " | " + (f"{ratio_if(r['ratio'], r['stages_s'], 0.0):.2f}"
+                              if "stages_s" in r and "ratio" in r else "–")
                    + f" | {r.get('cpu', 'not recorded (bench files before 2026-12-23)')} |")
     return out
 

@@ -297,6 +297,7 @@ def test_bench_train_reports_both_rates_and_the_profile(capsys):
     ms = [float(r[-2]) for r in rows]
     assert sum(ms[:-1]) == pytest.approx(ms[-1], abs=0.2 * len(ms))
     assert "GFLOP of matmuls per iteration" in out  # the update's compute bound
+    assert "networks (256, 128) x 4 epochs" in out
     assert torch.get_num_threads() == threads  # the bench leaves the process as it was
     assert main(["bench", "train", "--preset", "nope"]) == 2
 
@@ -319,6 +320,7 @@ def test_update_bound_counts_the_update_matmuls_by_hand(monkeypatch):
     assert b["update_flops"] == pytest.approx(35136 / 2.0)
     assert b["update_s_at_matmul_rate"] == pytest.approx(1.0)
     assert b["ratio_at_matmul_rate"] == pytest.approx(0.1 * 2.4 / (0.4 + 1.0))
+    assert b["ratio_without_update"] == pytest.approx(0.1 * 2.4 / 0.4)
 
 
 def test_bench_physics_only_replays_the_env_targets():
@@ -472,3 +474,22 @@ def test_the_cli_sets_openmp_threads_to_sleep_before_torch_loads():
         out = subprocess.run([sys.executable, "-c", code], env=run_env, capture_output=True,
                              text=True, check=True).stdout
         assert out.strip().splitlines()[-1] == expected
+
+
+def test_bench_train_measures_a_smaller_network(capsys, tmp_path):
+    import json
+
+    from motionprior.cli.main import main
+
+    out = tmp_path / "b.json"
+    assert main(["bench", "train", "--preset", "walk", "--num-envs", "8", "--num-steps", "4",
+                 "--iterations", "1", "--nthread", "1", "--torch-threads", "1", "--profile",
+                 "--hidden", "16", "8", "--num-epochs", "1", "--json-out", str(out)]) == 0
+    assert "networks (16, 8) x 1 epochs" in capsys.readouterr().out
+    d = json.loads(out.read_text())
+    assert d["hidden"] == [16, 8] and d["num_epochs"] == 1
+    # one epoch over 32 samples of actor (81-16-8-28) and critic (81-16-8-1) matmuls: the
+    # walk preset observes 81 numbers and drives 28 hinges
+    macs = 81 * 16 + 16 * 8 + 8 * 28 + 81 * 16 + 16 * 8 + 8 * 1
+    assert d["update_flop"] == 6 * macs * 32
+    assert d["ratio_without_update"] > d["ratio_at_matmul_rate"] > 0

@@ -38,6 +38,18 @@ bench:
   - what: "bench train --profile --iterations 16, preset walk (256 worlds x 16 steps), pair 2 of 2 back to back"
     label: "OMP_WAIT_POLICY=PASSIVE (the CLI's default since 2026-12-23)"
     file: results/efficiency/bench/train-walk-sleep-2.json
+  - what: "bench train --profile --iterations 16, preset walk, networks (256, 128) x 4 PPO epochs (`--hidden`, `--num-epochs`), one after another"
+    label: "sleeping threads, 2026-12-23: what less learning compute would buy (the defaults)"
+    file: results/efficiency/bench/train-walk-nets-256x128e4.json
+  - what: "bench train --profile --iterations 16, preset walk, networks (128, 64) x 4 PPO epochs (`--hidden`, `--num-epochs`), one after another"
+    label: "sleeping threads, 2026-12-23: what less learning compute would buy"
+    file: results/efficiency/bench/train-walk-nets-128x64e4.json
+  - what: "bench train --profile --iterations 16, preset walk, networks (256, 128) x 2 PPO epochs (`--hidden`, `--num-epochs`), one after another"
+    label: "sleeping threads, 2026-12-23: what less learning compute would buy"
+    file: results/efficiency/bench/train-walk-nets-256x128e2.json
+  - what: "bench train --profile --iterations 16, preset walk, networks (128, 64) x 2 PPO epochs (`--hidden`, `--num-epochs`), one after another"
+    label: "sleeping threads, 2026-12-23: what less learning compute would buy"
+    file: results/efficiency/bench/train-walk-nets-128x64e2.json
 physics: results/efficiency/bench/physics.json
 settings:
   - name: "old defaults (evaluator 1)"
@@ -155,12 +167,16 @@ notes: |
     replace), and end-to-end samples/s rose by a tenth to a fifth; the ratio rose less,
     because the physics-only replay gains too. No number of a run changes (only waiting
     does: the behaviour hashes are the same either way).
-  - The update's bound (same pairs): if the whole PPO update ran at a bare 2048² matmul's
-    rate on this machine, its matrix products alone at that rate and its elementwise work,
-    loss and optimiser free, the ratio would still be about half (the table's last
-    column). So 0.7 is out of reach on these 2 cores at the default networks, epochs and
-    worlds, however the update is written: it needs less learning compute per sample or more
-    cores per learner.
+  - The update's bound (same pairs, and the four network rows): if the whole PPO update ran
+    at a bare 2048² matmul's rate on this machine (its elementwise work, loss and optimiser
+    free), the ratio would still be about half; with no update at all it would be below
+    0.6 at the default 256 worlds x 16 steps (the table's last columns; 512 x 8, with half
+    the env calls, would reach about two thirds), and the smaller networks and fewer epochs
+    measured reach about half. What is left of an iteration besides physics and the update
+    (observations and resets, policy inference, the discriminator) alone exceeds the time
+    0.7 allows. So 0.7 cannot be reached on these 2 cores at the default worlds, whatever
+    the update or the networks: it needs more cores per learner (for the stages beside the
+    physics) or a target stated for such a machine.
   - No solver setting is both faster and equivalent to today's: the capped Newton solver is
     identical but not faster (its solve converges in one or two iterations anyway), PGS and a
     4-iteration cap are faster but move foot contacts.

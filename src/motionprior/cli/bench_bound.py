@@ -41,16 +41,22 @@ def matmul_rate(device: torch.device, n: int = 2048, repeats: int = 10) -> float
     return 2.0 * n**3 * repeats / (time.perf_counter() - tic)
 
 
+def ratio_if(ratio: float, spent: dict[str, float], update_s: float) -> float:
+    """The measured training / physics `ratio` scaled to an iteration whose PPO update took
+    `update_s`, every other stage as measured (`spent`: seconds per iteration per stage)."""
+    total = sum(spent.values())
+    return ratio * total / (total - spent["ppo"] + update_s)
+
+
 def update_bound(trainer, spent: dict[str, float], ratio: float) -> dict[str, float]:
     """The update's matmul FLOP per iteration, its achieved FLOP/s, the matmul rate here, the
-    update's time at that rate, and the measured training / physics `ratio` scaled to an
-    iteration whose update took that time, every other stage as measured (`spent`: seconds
-    per iteration per stage)."""
+    update's time at that rate, and the ratio with the update at that rate and with no update
+    at all (`ratio_if`)."""
     flop, rate = update_flop(trainer), matmul_rate(trainer.device)
-    at_rate, total = flop / rate, sum(spent.values())
     return {"update_flop": flop, "update_flops": flop / spent["ppo"], "matmul_flops": rate,
-            "update_s_at_matmul_rate": at_rate,
-            "ratio_at_matmul_rate": ratio * total / (total - spent["ppo"] + at_rate)}
+            "update_s_at_matmul_rate": flop / rate,
+            "ratio_at_matmul_rate": ratio_if(ratio, spent, flop / rate),
+            "ratio_without_update": ratio_if(ratio, spent, 0.0)}
 
 
 def bound_line(b: dict[str, float]) -> str:
@@ -58,4 +64,5 @@ def bound_line(b: dict[str, float]) -> str:
             f"iteration at {b['update_flops'] / 1e9:.0f} GFLOP/s (a 2048² matmul here: "
             f"{b['matmul_flops'] / 1e9:.0f} GFLOP/s); at that rate it would take "
             f"{1000 * b['update_s_at_matmul_rate']:.0f} ms and the ratio be "
-            f"{b['ratio_at_matmul_rate']:.2f}")
+            f"{b['ratio_at_matmul_rate']:.2f}; with no update at all, "
+            f"{b['ratio_without_update']:.2f}")

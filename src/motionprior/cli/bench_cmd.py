@@ -90,6 +90,11 @@ class TrainBench:
     usable cores / ranks simulation threads, one torch thread and num_envs / ranks worlds:
     the same batch per iteration at every rank count); prints a table of samples/s over all
     ranks. Empty: measure this process (under torchrun: all its ranks)."""
+    hidden: tuple[int, ...] = ()
+    """Actor and critic hidden widths (empty: the preset's), to measure what a smaller
+    network would buy before a learning curve says whether it learns as well."""
+    num_epochs: int = 0
+    """PPO epochs per iteration (0: the preset's)."""
     json_out: Path | None = None
     """Also write the measured rates to this JSON file."""
 
@@ -196,8 +201,11 @@ def _bench_config(args: TrainBench):
     cfg = preset_config(args.preset)
     env = replace(cfg.env, num_envs=args.num_envs or cfg.env.num_envs, nthread=args.nthread,
                   backend=args.backend)
+    ppo = replace(cfg.ppo, num_epochs=args.num_epochs or cfg.ppo.num_epochs,
+                  actor_hidden=args.hidden or cfg.ppo.actor_hidden,
+                  critic_hidden=args.hidden or cfg.ppo.critic_hidden)
     return replace(cfg, num_steps=args.num_steps or cfg.num_steps,
-                   torch_threads=args.torch_threads, device=args.device, env=env)
+                   torch_threads=args.torch_threads, device=args.device, env=env, ppo=ppo)
 
 
 def bench_train(args: TrainBench) -> int:
@@ -247,7 +255,8 @@ def bench_train(args: TrainBench) -> int:
         eval_s = time.perf_counter() - tic
     if not lead:
         return 0
-    print(f"preset {args.preset}: N={trainer.env.num_envs} x {cfg.num_steps} steps, "
+    print(f"preset {args.preset}: N={trainer.env.num_envs} x {cfg.num_steps} steps, networks "
+          f"{cfg.ppo.actor_hidden} x {cfg.ppo.num_epochs} epochs, "
           f"{args.iterations} timed iterations (medians), reward={cfg.reward}, "
           f"variant={cfg.variant}, task={cfg.env.task.name}")
     threads = trainer.env.cfg.nthread or usable_cores()  # 0: all usable cores
@@ -268,7 +277,8 @@ def bench_train(args: TrainBench) -> int:
     if args.json_out:
         args.json_out.write_text(jsonio.dumps({
             "cpu": cpu_model(), "ranks": world, "nthread": trainer.env.cfg.nthread,
-            "preset": args.preset,
+            "preset": args.preset, "hidden": list(cfg.ppo.actor_hidden),
+            "num_epochs": cfg.ppo.num_epochs,
             "training_sps": statistics.median(train_sps),
             "physics_sps": statistics.median(phys_sps), "ratio": ratio,
             "stages_s": spent, "evaluation_s": eval_s, "eval_every": cfg.eval_every,
