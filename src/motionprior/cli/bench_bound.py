@@ -19,8 +19,9 @@ def linear_macs(module: nn.Module) -> int:
 def update_flop(trainer) -> float:
     """Matmul FLOP of one PPO update: actor and critic, forward (2 per multiply-add) and
     backward (twice the forward: gradients of the weights and of the inputs), over every
-    sample of the rollout in every epoch. Elementwise work, the optimiser and the first
-    layer's unneeded input gradient are left out, so this slightly overstates the work."""
+    sample of the rollout in every epoch. It counts the first layer's input gradient, which
+    backward skips (a slight overstatement), and leaves out elementwise work and the
+    optimiser, which are not matmuls."""
     policy = trainer.ppo.policy
     macs = linear_macs(policy.actor) + linear_macs(policy.critic)
     samples = trainer.cfg.num_steps * trainer.env.num_envs

@@ -96,9 +96,9 @@ def _commands() -> dict[str, tuple[str, Callable[[list[str]], int]]]:
 def main(argv: list[str] | None = None) -> int:
     # Torch's OpenMP threads spin for a while after each parallel region by default, on the
     # cores MuJoCo's thread pool steps the worlds on: on 2 cores that slowed a training
-    # iteration's physics ~25 % (`bench train --profile`, results/efficiency). Sleeping instead
-    # changes no number, only who waits. Read once, when torch loads (lazily, below); a
-    # policy the user set stands.
+    # iteration's physics by about a fifth (`bench train --profile`, results/efficiency).
+    # Sleeping instead changes no number, only who waits. Read once, when torch loads
+    # (lazily, below); a policy the user set stands.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     argv = list(sys.argv[1:] if argv is None else argv)
     commands = _commands()
