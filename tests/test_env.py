@@ -433,8 +433,9 @@ def test_bench_train_ranks_split_the_worlds(capsys):
 
     if len(os.sched_getaffinity(0)) % 2:
         pytest.skip("needs an even number of usable cores")
+    # a tuple option reaches the ranks as its elements (tyro could not read "(16, 8)")
     assert main(["bench", "train", "--nproc", "1", "2", "--num-envs", "8", "--num-steps", "4",
-                 "--iterations", "1"]) == 0
+                 "--iterations", "1", "--hidden", "16", "8"]) == 0
     out = capsys.readouterr().out
     assert "N=8 worlds split over the ranks" in out
     ranks = [r for r in map(str.split, out.splitlines()) if len(r) == 6 and r[0] in "12"]

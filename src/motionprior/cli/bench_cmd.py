@@ -341,9 +341,12 @@ def _bench_ranks(args: TrainBench) -> int:
             return 2
         flags = ["--num-envs", str(total // n)]  # the same batch per iteration, split
         for f in fields(args):
-            if f.name not in ("nproc", "nthread", "torch_threads", "json_out", "profile",
-                              "num_envs"):
-                flags += [f"--{f.name.replace('_', '-')}", str(getattr(args, f.name))]
+            value = getattr(args, f.name)
+            if f.name in ("nproc", "nthread", "torch_threads", "json_out", "profile",
+                          "num_envs") or value == ():  # an empty tuple: the preset's
+                continue
+            flag = f"--{f.name.replace('_', '-')}"
+            flags += [flag, *map(str, value)] if isinstance(value, tuple) else [flag, str(value)]
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "rates.json"
             cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone",
