@@ -90,7 +90,7 @@ def answer(summary: dict[str, dict], primary: str, label: str, budget: str,
     context = [(v, lead) for v, lead in CONTEXT if "vs_amp" in summary.get(v, {})]
     if context:
         text.append("Beside them: " + "; ".join(
-            f"{v} ({lead}){claim(v, summary[v]['vs_amp']).removeprefix(v)}"
+            claim(summary[v]["vs_amp"], f"{v} ({lead})")
             for v, lead in context) + ".")
     fallen = [v for v, e in summary.items() if not walks(e)]
     if fallen:
@@ -107,4 +107,4 @@ def verdict(variant: str, entry: dict) -> str:
         return flag.rstrip("; ")
     v = entry["vs_amp"]
     g = f"g = {v['hedges_g']:+.2f}" if math.isfinite(v["hedges_g"]) else "g undefined"
-    return f"{flag}{claim(variant, v).removeprefix(variant).lstrip(': ')}, {g}"
+    return f"{flag}{claim(v)}, {g}"

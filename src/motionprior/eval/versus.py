@@ -82,24 +82,30 @@ def decide(e: dict) -> str:
     return "unresolved" if excludes else "none"
 
 
-def claim(variant: str, e: dict) -> str:
-    """The decision in words with its numbers, in mm: 'hierarchical lowers the error by 10.0 mm (95%
-    interval -12.1 to -7.9 mm, Holm p = 0.016)' or '...: no difference larger than 6.2 mm
-    (...)'."""
+def claim(e: dict, name: str = "") -> str:
+    """The decision in words with its numbers, in mm, after `name` when given: 'hierarchical
+    lowers the error by 10.0 mm (95% interval -12.1 to -7.9 mm, Holm p = 0.016)' or
+    'hierarchical: no difference larger than 6.2 mm (...)'; without a name, the words alone."""
     d, half = e["diff"]
     if e["decision"] == "undecided":
-        return f"{variant}: undecided (too few seeds for an interval)"
-    low, high = 1000 * (d - half), 1000 * (d + half)
-    p = (f"Holm p = {e['p_holm']:.3f}" if "p_holm" in e
-         else f"p = {e['p_test']:.3f}, uncorrected")
-    ci = f"95% interval {low:+.1f} to {high:+.1f} mm, {p}"
-    size = f"{1000 * abs(d):.1f} mm"
-    return {"lower": f"{variant} lowers the error by {size} ({ci})",
-            "higher": f"{variant} raises the error by {size} ({ci})",
-            "unresolved": f"{variant}: {size} {'lower' if d < 0 else 'higher'}, not resolved "
-                          f"{'after the correction' if 'p_holm' in e else 'by the test'} ({ci})",
-            "none": f"{variant}: no difference larger than {max(abs(low), abs(high)):.1f} mm "
-                    f"({ci})"}[e["decision"]]
+        verb, words = False, "undecided (too few seeds for an interval)"
+    else:
+        low, high = 1000 * (d - half), 1000 * (d + half)
+        p = (f"Holm p = {e['p_holm']:.3f}" if "p_holm" in e
+             else f"p = {e['p_test']:.3f}, uncorrected")
+        ci = f"95% interval {low:+.1f} to {high:+.1f} mm, {p}"
+        size = f"{1000 * abs(d):.1f} mm"
+        verb, words = {
+            "lower": (True, f"lowers the error by {size} ({ci})"),
+            "higher": (True, f"raises the error by {size} ({ci})"),
+            "unresolved": (False, f"{size} {'lower' if d < 0 else 'higher'}, not resolved "
+                                  f"{'after the correction' if 'p_holm' in e else 'by the test'}"
+                                  f" ({ci})"),
+            "none": (False, f"no difference larger than {max(abs(low), abs(high)):.1f} mm "
+                            f"({ci})")}[e["decision"]]
+    if not name:
+        return words
+    return f"{name} {words}" if verb else f"{name}: {words}"
 
 
 def against_table(summary: dict[str, dict], primary: str) -> list[str]:
@@ -157,4 +163,4 @@ def holm_answer(summary: dict[str, dict]) -> str:
         return ""
     analysis = summary[answered[0]]["vs_amp"]["analysis"]
     return (f"Holm-corrected over the {len(answered)} arm(s) the answer is about ({analysis} by "
-            "seed): " + "; ".join(claim(v, summary[v]["vs_amp"]) for v in answered) + ".")
+            "seed): " + "; ".join(claim(summary[v]["vs_amp"], v) for v in answered) + ".")
