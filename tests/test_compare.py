@@ -223,7 +223,11 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                            seconds=5.0)
     playback = {"dtw_local_pose_error_m": 0.0, "dtw_local_pose_error_m/other/walk2": 0.0312,
                 "dtw_pose_error_m": 0.0}
-    write_report(args, results, remaining=("amp-s2",), playback=playback)
+    written = write_report(args, results, remaining=("amp-s2",), playback=playback)
+    # what it wrote, and only that, is what `compare --commit` commits (no alpha: no adaptive)
+    assert sorted(p.name for p in written) == ["fall_rate.png", "learning_curves.png",
+                                                "report.md", "results.json", "summary.md"]
+    assert all(p.exists() for p in written)
     text = (tmp_path / "report.md").read_text()
     table, versus = text.split("| arm | against amp")
     versus, statistics = versus.split("### Primary metric per arm, and against amp")

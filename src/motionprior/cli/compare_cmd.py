@@ -272,13 +272,12 @@ def main(argv: list[str]) -> int:
                  "run": str(r), **read_run(r)} for folder in args.noise_from
                 for r in sorted((folder / "runs").glob("*-s*")) if (r / "eval.json").exists()]
     if results:
-        write_report(args, results, tuple(remaining),
-                     playback(args, results, references), borrowed)
+        written = write_report(args, results, tuple(remaining),
+                               playback(args, results, references), borrowed)
         print(f"report: {args.out / 'report.md'}")
         if args.commit and not args.report_only:
-            git_commit([args.out / n for n in ("report.md", "summary.md", "results.json", PLAYBACK)
-                        if (args.out / n).exists()]
-                       + [p for p in args.out.glob("*.png")], f"compare {args.out.name}: report")
+            git_commit(written + [p for p in [args.out / PLAYBACK] if p.exists()],
+                       f"compare {args.out.name}: report")
     else:
         print("no finished run to report yet")
     return 0

@@ -41,6 +41,9 @@ WALKING = "walking/"
 
 PERIODIC = "eval/dtw_local_pose_error_m"
 """The periodic evaluations' DTW (heading frame, against the training clip)."""
+CAPTIONS = {"learning_curves": "learning curves: mean over seeds, band min-max",
+            "fall_rate": "periodic fall rate: mean over seeds, band min-max",
+            "alpha": "alpha of the adaptive arms"}
 
 
 def primary_key(references: tuple[str, ...]) -> str:
@@ -290,8 +293,9 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
 
 
 def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
-                 playback: dict | None = None, borrowed: list[dict] = ()) -> None:
-    """report.md, summary.md, results.json and the figures; `playback`: the training clip
+                 playback: dict | None = None, borrowed: list[dict] = ()) -> list[Path]:
+    """Write report.md, summary.md, results.json and the figures, and return their paths (the
+    figures only where there was something to draw); `playback`: the training clip
     played back (`playback_score`), a row under the arms; `borrowed`: runs of another folder
     in the same setting for the noise budget (`compare --noise-from`)."""
     out: Path = args.out
@@ -372,15 +376,17 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),
                        playback, power)
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
-    if plot_bands(arm_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
-                  out / "learning_curves.png"):
-        lines += ["![learning curves: mean over seeds, band min-max](learning_curves.png)", ""]
-    falls = arm_curves(results, "eval/fall_rate")
-    if plot_bands(falls, "periodic fall rate", out / "fall_rate.png"):
-        lines += ["![periodic fall rate: mean over seeds, band min-max](fall_rate.png)", ""]
     alpha = {v: c for v, c in arm_curves(results, "weighting/alpha").items() if "adaptive" in v}
-    if plot_bands(alpha, "alpha", out / "alpha.png"):
-        lines += ["![alpha of the adaptive arms](alpha.png)", ""]
+    written = [out / "results.json", out / "report.md", out / "summary.md"]
+    for curves, what, name in (
+            (arm_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
+             "learning_curves"),
+            (arm_curves(results, "eval/fall_rate"), "periodic fall rate", "fall_rate"),
+            (alpha, "alpha", "alpha")):
+        if plot_bands(curves, what, out / f"{name}.png"):
+            lines += [f"![{CAPTIONS[name]}]({name}.png)", ""]
+            written.append(out / f"{name}.png")
     (out / "report.md").write_text("\n".join(lines))
     # the README's summary of the comparison (scripts/sync_readme.py copies it there)
     (out / "summary.md").write_text("\n".join([*table, "", paragraph]) + "\n")
+    return written
