@@ -26,7 +26,7 @@ import tyro
 from motionprior import jsonio
 from motionprior.cli.bench_bound import bound_line, update_bound
 from motionprior.cli.bench_physics import PhysicsBench, bench_physics
-from motionprior.env.imitation import EnvConfig, ImitationEnv, usable_cores
+from motionprior.env.imitation import EnvConfig, ImitationEnv, sim_threads, usable_cores
 from motionprior.env.tasks import TaskConfig
 from motionprior.train.provenance import cpu_model
 
@@ -102,7 +102,7 @@ class TrainBench:
 def _header(nthread: int) -> str:
     cores = usable_cores()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"{cpu_model()}: simulation threads {nthread or cores} of {cores} usable cores, "
+    return (f"{cpu_model()}: simulation threads {sim_threads(nthread)} of {cores} usable cores, "
             f"torch threads {torch.get_num_threads()}; load average {load:.2f} (other processes "
             "on these cores lower both columns)")
 
@@ -259,9 +259,8 @@ def bench_train(args: TrainBench) -> int:
           f"{cfg.ppo.actor_hidden} x {cfg.ppo.num_epochs} epochs, "
           f"{args.iterations} timed iterations (medians), reward={cfg.reward}, "
           f"variant={cfg.variant}, task={cfg.env.task.name}")
-    threads = trainer.env.cfg.nthread or usable_cores()  # 0: all usable cores
-    print(f"  ranks                  {world:>10}  ({threads} simulation "
-          "thread(s) each; samples/s below are of all ranks)")
+    print(f"  ranks                  {world:>10}  ({sim_threads(trainer.env.cfg.nthread)} "
+          "simulation thread(s) each; samples/s below are of all ranks)")
     print(f"  training (end to end)  {statistics.median(train_sps):>10,.0f} samples/s")
     print(f"  physics only           {statistics.median(phys_sps):>10,.0f} samples/s")
     print(f"  ratio                  {ratio:>10.2f}  (per iteration {min(ratios):.2f}-"

@@ -59,11 +59,11 @@ class PhysicsBench:
 
 
 def bench_physics(args: PhysicsBench) -> int:
-    from motionprior.env.imitation import usable_cores
+    from motionprior.env.imitation import sim_threads
     from motionprior.train.data import build_library
 
     motions = {c: build_library(c).motions[0] for c in args.clips}
-    nthread = args.nthread or usable_cores()
+    nthread = sim_threads(args.nthread)
     models = [build_model(1.0 / args.physics_hz, cfg) for _, cfg in CANDIDATES]
     base = {c: pd_playback(models[0], m, args.starts, args.seconds, args.policy_hz)
             for c, m in motions.items()}

@@ -83,6 +83,11 @@ def usable_cores() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 
+def sim_threads(nthread: int) -> int:
+    """The simulation threads an `nthread` setting asks for: 0 means every usable core."""
+    return nthread or usable_cores()
+
+
 class ImitationEnv:
     def __init__(self, cfg: EnvConfig, library: MotionLibrary, seed: int = 0,
                  device: str | torch.device = "cpu", backend: Backend | None = None):
@@ -96,7 +101,7 @@ class ImitationEnv:
         self.dt = 1.0 / cfg.policy_hz
         self.model = build_model(1.0 / cfg.physics_hz, cfg.solver)
         self.backend = backend or make_backend(cfg.backend, self.model, cfg.num_envs, substeps,
-                                               cfg.nthread or usable_cores())
+                                               sim_threads(cfg.nthread))
         self.generator = torch.Generator().manual_seed(seed)
         self.task = make_task(cfg.task, cfg.num_envs, self.device)
         offset, scale = humanoid28.pd_offset_scale()
