@@ -205,7 +205,8 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9),
                run("hierarchical", 0, 0.045, 0.0), run("hierarchical", 1, 0.055, 0.0)]
     # amp-s0 kept 2 final checkpoints (its score: their mean) and has a second eval seed
-    results[0]["tail"] = [{"dtw_local_pose_error_m": 0.046}, {"dtw_local_pose_error_m": 0.05}]
+    results[0]["tail"] = [{"dtw_local_pose_error_m": 0.046, "fall_rate": 0.25},
+                          {"dtw_local_pose_error_m": 0.05, "fall_rate": 0.0}]
     results[0]["seed2"] = {"dtw_local_pose_error_m": 0.052}
     results[0]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": False,
                                               "host_cores": 2, "cpu": "Test CPU @ 2GHz"}]}
@@ -253,8 +254,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert "did not learn to walk" not in against["amp"]
     # amp-s0 scores the mean of its final checkpoints, 0.048: amp's mean is 0.054
     assert rows["amp"].startswith("| amp | 2 | 0.054 ± ")
-    # the walking fall-rate interval of amp (0.05 ± 0.635) is clipped to [0, 1]
-    assert "0.050 [0.000, 0.685]" in rows["amp"]
+    # amp's walking fall rates are amp-s0's checkpoint mean 0.125 and amp-s1's 0.1: their
+    # interval, 0.1125 ± 12.706 * 0.0125 = 0.1125 ± 0.159, is clipped to [0, 1]
+    assert "0.113 [0.000, 0.271]" in rows["amp"]
     assert rows["amp"].endswith("| 1,000 | 1 |")  # samples and training minutes per run
     assert "0.950 [0.315, 1.000]" in rows["tracking"]
     # tracking - amp = 0.196 m; Welch: se = sqrt(0.005/2 + 0.000072/2) = 0.05036,
@@ -267,8 +269,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
             "16 cores, CPU not recorded.") in text
     per_run = {line.split("|")[1].strip(): line for line in text.split("### Per run")[1]
                .splitlines() if line.startswith("| ")}
-    assert "| 0.0500 | 0.0520 | 0.0480 (2) | 0.0000 | 0.5500 |" in per_run["amp-s0"]
-    assert "| 0.0600 | – | – | 0.1000 | 0.5600 |" in per_run["amp-s1"]
+    # the final policy's fall rate beside the kept checkpoints' mean
+    assert "| 0.0500 | 0.0520 | 0.0480 (2) | 0.0000 | 0.1250 (2) | 0.5500 |" in per_run["amp-s0"]
+    assert "| 0.0600 | – | – | 0.1000 | – | 0.5600 |" in per_run["amp-s1"]
     # the noise budget: eval seed (0.05 - 0.052)^2 / 2 -> sd 1.4 mm; checkpoints 0.046, 0.05:
     # sd 2.83 mm observed, less the evaluation part: sqrt(8e-6 - 2e-6) = 2.4 mm
     noise = text.split("## Noise budget")[1].split("## Answer")[0]

@@ -185,14 +185,17 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     k = primary.removeprefix(WALKING)
     lines = ["### Per run", "", f"Primary metric: {label}.", "",
              "| run | samples | walking, final policy | walking, 2nd evaluation seed | "
-             "walking, mean of final checkpoints | walking fall rate | task's commands |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "walking, mean of final checkpoints | walking fall rate, final policy | "
+             "walking fall rate, mean of final checkpoints | task's commands |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
-        tail = r.get("tail", [])
-        mean = f"{noise.run_value(r, primary):.4f} ({len(tail)})" if tail else "–"
+        mean, falls = (f"{noise.run_value(r, key):.4f} ({n})" if n else "–"
+                       for key, n in ((key, sum(noise.walking_key(key) in c
+                                                for c in r.get("tail", [])))
+                                      for key in (primary, FALLS)))
         lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
                      f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {mean} | "
-                     f"{cell(r, FALLS)} | {cell(r, k)} |")
+                     f"{cell(r, FALLS)} | {falls} | {cell(r, k)} |")
     return [*lines, ""]
 
 
@@ -349,7 +352,9 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
              + _playback_row(playback, walking, args.motion, True))
     lines += ["### Walking (primary)", "", *table]
     lines += ["", "Mean ± half-width of the 95% Student-t interval over seeds (fall rate: "
-              "[interval clipped to 0-1])."
+              "[interval clipped to 0-1]), each run scored by the mean over its kept final "
+              "checkpoints (the per-run table below gives its final policy beside it; the "
+              "tables under the task's commands and in world axes score the final policy)."
               + (f" The row '{args.motion} played back' is the clip itself, kinematically "
                  "(no physics) from the evaluation's starts, scored by the same evaluator: "
                  "what exact imitation of the training clip would score." if playback else ""),
