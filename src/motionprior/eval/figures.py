@@ -39,7 +39,8 @@ def plot_bands(curves: dict, ylabel: str, path: Path) -> bool:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, (variant, (x, ys)) in enumerate(curves.items()):
-        ax.plot(x, ys.mean(0), color=f"C{i}", label=f"{variant} ({len(ys)} seeds)")
+        seeds = f"{len(ys)} seed" + ("s" if len(ys) > 1 else "")
+        ax.plot(x, ys.mean(0), color=f"C{i}", label=f"{variant} ({seeds})")
         ax.fill_between(x, ys.min(0), ys.max(0), color=f"C{i}", alpha=0.2)
     ax.set_xlabel("samples")
     ax.set_ylabel(ylabel)
