@@ -79,3 +79,10 @@ def test_run_value_is_the_tail_mean_when_kept() -> None:
     assert noise.run_value(_entry("amp", 0.07, tail=[0.05, 0.06]), KEY) == pytest.approx(0.055)
     assert noise.run_value(_entry("amp", 0.07), KEY) == 0.07
     assert noise.run_value({"variant": "amp"}, KEY) is None
+
+
+def test_tail_values_keep_only_checkpoints_holding_the_key() -> None:
+    e = {"variant": "amp", "tail": [{K: 0.05}, {"other": 1.0}, {K: 0.07}]}
+    assert noise.tail_values(e, KEY) == [0.05, 0.07]
+    assert noise.run_value(e, KEY) == pytest.approx(0.06)
+    assert noise.tail_values({"variant": "amp"}, KEY) == []

@@ -29,10 +29,15 @@ def walking_key(key: str) -> str:
     return key.removeprefix("walking/")
 
 
+def tail_values(entry: dict, key: str) -> list[float]:
+    """The values of `key` over a run's kept final checkpoints (those that hold it)."""
+    return [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
+
+
 def run_value(entry: dict, key: str) -> float | None:
     """A run's score: the mean over its kept final checkpoints where it has them, else its
     final policy's value; None when the run lacks the key."""
-    tail = [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
+    tail = tail_values(entry, key)
     if key.startswith("walking/") and tail:
         return float(np.mean(tail))
     value = entry.get(key)

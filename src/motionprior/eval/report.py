@@ -41,11 +41,6 @@ WALKING = "walking/"
 
 PERIODIC = "eval/dtw_local_pose_error_m"
 """The periodic evaluations' DTW (heading frame, against the training clip)."""
-CAPTIONS = {"learning_curves": "learning curves: mean over seeds, band min-max",
-            "fall_rate": "periodic fall rate: mean over seeds, band min-max",
-            "alpha": "alpha of the adaptive arms"}
-
-
 def primary_key(references: tuple[str, ...]) -> str:
     """Walking DTW in the heading frame against the first extra reference (the study's walk),
     else the training clip: under the constant walking command, so a task policy is scored
@@ -182,6 +177,10 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     def cell(d: dict | None, key: str) -> str:
         return f"{d[key]:.4f}" if d and key in d else "–"
 
+    def tail_cell(r: dict, key: str) -> str:
+        n = len(noise.tail_values(r, key))
+        return f"{noise.run_value(r, key):.4f} ({n})" if n else "–"
+
     k = primary.removeprefix(WALKING)
     lines = ["### Per run", "", f"Primary metric: {label}.", "",
              "| run | samples | walking, final policy | walking, 2nd evaluation seed | "
@@ -189,13 +188,9 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
              "walking fall rate, mean of final checkpoints | task's commands |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
-        mean, falls = (f"{noise.run_value(r, key):.4f} ({n})" if n else "–"
-                       for key, n in ((key, sum(noise.walking_key(key) in c
-                                                for c in r.get("tail", [])))
-                                      for key in (primary, FALLS)))
         lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
-                     f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {mean} | "
-                     f"{cell(r, FALLS)} | {falls} | {cell(r, k)} |")
+                     f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {tail_cell(r, primary)} | "
+                     f"{cell(r, FALLS)} | {tail_cell(r, FALLS)} | {cell(r, k)} |")
     return [*lines, ""]
 
 
@@ -383,13 +378,14 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
     alpha = {v: c for v, c in arm_curves(results, "weighting/alpha").items() if "adaptive" in v}
     written = [out / "results.json", out / "report.md", out / "summary.md"]
-    for curves, what, name in (
+    for curves, what, name, caption in (
             (arm_curves(results, PERIODIC), "periodic DTW pose error, heading frame (m)",
-             "learning_curves"),
-            (arm_curves(results, "eval/fall_rate"), "periodic fall rate", "fall_rate"),
-            (alpha, "alpha", "alpha")):
+             "learning_curves", "learning curves: mean over seeds, band min-max"),
+            (arm_curves(results, "eval/fall_rate"), "periodic fall rate", "fall_rate",
+             "periodic fall rate: mean over seeds, band min-max"),
+            (alpha, "alpha", "alpha", "alpha of the adaptive arms")):
         if plot_bands(curves, what, out / f"{name}.png"):
-            lines += [f"![{CAPTIONS[name]}]({name}.png)", ""]
+            lines += [f"![{caption}]({name}.png)", ""]
             written.append(out / f"{name}.png")
     (out / "report.md").write_text("\n".join(lines))
     # the README's summary of the comparison (scripts/sync_readme.py copies it there)
