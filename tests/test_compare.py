@@ -205,8 +205,8 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                run("tracking", 0, 0.2, 1.0), run("tracking", 1, 0.3, 0.9),
                run("hierarchical", 0, 0.045, 0.0), run("hierarchical", 1, 0.055, 0.0)]
     # amp-s0 kept 2 final checkpoints (its score: their mean) and has a second eval seed
-    results[0]["tail"] = [{"dtw_local_pose_error_m": 0.046, "fall_rate": 0.25},
-                          {"dtw_local_pose_error_m": 0.05, "fall_rate": 0.0}]
+    results[0]["tail"] = [{"samples": 900, "dtw_local_pose_error_m": 0.046, "fall_rate": 0.25},
+                          {"samples": 1000, "dtw_local_pose_error_m": 0.05, "fall_rate": 0.0}]
     results[0]["seed2"] = {"dtw_local_pose_error_m": 0.052}
     results[0]["provenance"] = {"segments": [{"commit": "abcdef0123", "dirty": False,
                                               "host_cores": 2, "cpu": "Test CPU @ 2GHz"}]}
@@ -271,7 +271,10 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
                .splitlines() if line.startswith("| ")}
     # the final policy's fall rate beside the kept checkpoints' mean
     assert "| 0.0500 | 0.0520 | 0.0480 (2) | 0.0000 | 0.1250 (2) | 0.5500 |" in per_run["amp-s0"]
-    assert "| 0.0600 | – | – | 0.1000 | – | 0.5600 |" in per_run["amp-s1"]
+    assert "| 0.0600 | – | – | 0.1000 | – | 0.5600 | – |" in per_run["amp-s1"]
+    # its trend: (0.05 - 0.046) m over 100 samples = 40,000 mm per 1M samples, still rising
+    assert per_run["amp-s0"].endswith("| 0.5500 | +40000.0 |")
+    assert "median per arm in mm per 1M samples (seeds): amp +40000.0 (1)." in text
     # the noise budget: eval seed (0.05 - 0.052)^2 / 2 -> sd 1.4 mm; checkpoints 0.046, 0.05:
     # sd 2.83 mm observed, less the evaluation part: sqrt(8e-6 - 2e-6) = 2.4 mm
     noise = text.split("## Noise budget")[1].split("## Answer")[0]

@@ -86,3 +86,11 @@ def test_tail_values_keep_only_checkpoints_holding_the_key() -> None:
     assert noise.tail_values(e, KEY) == [0.05, 0.07]
     assert noise.run_value(e, KEY) == pytest.approx(0.06)
     assert noise.tail_values({"variant": "amp"}, KEY) == []
+
+
+def test_tail_trend_is_the_slope_per_million_samples() -> None:
+    e = {"variant": "amp", "tail": [{"samples": 4_000_000, K: 0.08},
+                                    {"samples": 4_500_000, K: 0.07},
+                                    {"samples": 5_000_000, K: 0.06}, {"samples": 5_000_000}]}
+    assert noise.tail_trend(e, KEY) == pytest.approx(-0.02)
+    assert noise.tail_trend({"variant": "amp", "tail": e["tail"][:1]}, KEY) is None

@@ -34,6 +34,17 @@ def tail_values(entry: dict, key: str) -> list[float]:
     return [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
 
 
+def tail_trend(entry: dict, key: str) -> float | None:
+    """Least-squares slope of `key` over a run's kept final checkpoints, per million samples:
+    negative where the run was still improving at its budget; None with under 2 checkpoints."""
+    points = [(c["samples"] / 1e6, c[walking_key(key)]) for c in entry.get("tail", [])
+              if walking_key(key) in c]
+    if len(points) < 2:
+        return None
+    samples, values = np.array(points).T
+    return float(np.polyfit(samples, values, 1)[0])
+
+
 def run_value(entry: dict, key: str) -> float | None:
     """A run's score: the mean over its kept final checkpoints where it has them, else its
     final policy's value; None when the run lacks the key."""

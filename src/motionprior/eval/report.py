@@ -185,12 +185,25 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     lines = ["### Per run", "", f"Primary metric: {label}.", "",
              "| run | samples | walking, final policy | walking, 2nd evaluation seed | "
              "walking, mean of final checkpoints | walking fall rate, final policy | "
-             "walking fall rate, mean of final checkpoints | task's commands |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "walking fall rate, mean of final checkpoints | task's commands | "
+             "walking, trend over final checkpoints (mm per 1M samples) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    trends: dict[str, list[float]] = {}
     for r in results:
+        trend = noise.tail_trend(r, primary)
+        if trend is not None:
+            trends.setdefault(r["variant"], []).append(1000 * trend)
         lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
                      f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {tail_cell(r, primary)} | "
-                     f"{cell(r, FALLS)} | {tail_cell(r, FALLS)} | {cell(r, k)} |")
+                     f"{cell(r, FALLS)} | {tail_cell(r, FALLS)} | {cell(r, k)} | "
+                     + (f"{trend * 1000:+.1f} |" if trend is not None else "– |"))
+    if trends:
+        lines += ["", "Trend: the least-squares slope of the primary metric over a run's kept "
+                  "final checkpoints; median per arm in mm per 1M samples (seeds): "
+                  + ", ".join(f"{v} {statistics.median(t):+.1f} ({len(t)})"
+                              for v, t in trends.items())
+                  + ". A negative trend means the run's pose error was still falling at its "
+                  "budget: the arms are compared at that budget, not where they would settle."]
     return [*lines, ""]
 
 
