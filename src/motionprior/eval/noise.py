@@ -19,6 +19,7 @@ two-sample t-test at 0.05 / m (Bonferroni over the m arms compared with amp).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from scipy import integrate, optimize, stats
@@ -43,6 +44,15 @@ def tail_trend(entry: dict, key: str) -> float | None:
         return None
     samples, values = np.array(points).T
     return float(np.polyfit(samples, values, 1)[0])
+
+
+def arm_trends(entries: list[dict], key: str) -> dict[str, list[float]]:
+    """Each arm's `tail_trend`s, in the entries' order, for the runs that have one."""
+    trends: dict[str, list[float]] = {}
+    for e in entries:
+        if (trend := tail_trend(e, key)) is not None:
+            trends.setdefault(e["variant"], []).append(trend)
+    return trends
 
 
 def run_value(entry: dict, key: str) -> float | None:
@@ -160,3 +170,25 @@ def seeds_for(delta: float, variance: float, comparisons: int, target: float = 0
         return None
     return next((n for n in range(2, most + 1)
                  if power(delta, variance, n, comparisons) >= target), None)
+
+
+def beside(results: list[dict], borrowed: list[dict], primary: str) -> str:
+    """How the borrowed runs of an arm (same setting, not among its seeds) score beside the
+    arm's own seeds: one sentence, '' without such runs."""
+    out = []
+    for r in borrowed:
+        mine = [v for v in (run_value(e, primary) for e in results
+                            if e["variant"] == r["variant"]) if v is not None]
+        if not mine or primary not in r:
+            continue
+        tail = run_value(r, primary)
+        where = ("below" if r[primary] < min(mine) else "above" if r[primary] > max(mine)
+                 else "inside the range of")
+        out.append(f"{r['variant']}-s{r['seed']} of {Path(r['run']).parent.parent} (the same "
+                   f"setting, another seed) scores {r[primary]:.3f} m with its final policy"
+                   + (f" ({tail:.3f} m, the mean of its {len(r['tail'])} final checkpoints)"
+                      if "tail" in r else "")
+                   + f": {where} {r['variant']}'s {len(mine)} seeds here ({min(mine):.3f}-"
+                   f"{max(mine):.3f} m)" + (", so they understate its spread"
+                                            if where != "inside the range of" else "") + ".")
+    return " ".join(out)

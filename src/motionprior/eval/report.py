@@ -37,10 +37,10 @@ REACH = (("walk", math.inf), ("0.10", 0.10), ("0.05", THRESHOLD_M))
 """Milestones of the periodic evaluations: the first without falls, then DTW thresholds."""
 WALKING = "walking/"
 """Prefix of the numbers under the constant walking command (`policy_eval.walking_view`)."""
-
-
 PERIODIC = "eval/dtw_local_pose_error_m"
 """The periodic evaluations' DTW (heading frame, against the training clip)."""
+
+
 def primary_key(references: tuple[str, ...]) -> str:
     """Walking DTW in the heading frame against the first extra reference (the study's walk),
     else the training clip: under the constant walking command, so a task policy is scored
@@ -182,51 +182,25 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
         return f"{noise.run_value(r, key):.4f} ({n})" if n else "–"
 
     k = primary.removeprefix(WALKING)
-    lines = ["### Per run", "", f"Primary metric: {label}.", "",
-             "| run | samples | walking, final policy | walking, 2nd evaluation seed | "
-             "walking, mean of final checkpoints | walking fall rate, final policy | "
-             "walking fall rate, mean of final checkpoints | task's commands | "
-             "walking, trend over final checkpoints (mm per 1M samples) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    trends: dict[str, list[float]] = {}
+    lines = ["### Per run", "", f"Primary metric: {label}.", "", "| run | samples | walking, "
+             "final policy | walking, 2nd evaluation seed | walking, mean of final checkpoints "
+             "| walking fall rate, final policy | walking fall rate, mean of final checkpoints "
+             "| task's commands | walking, trend over final checkpoints (mm per 1M samples) |",
+             "| --- " * 9 + "|"]
     for r in results:
         trend = noise.tail_trend(r, primary)
-        if trend is not None:
-            trends.setdefault(r["variant"], []).append(1000 * trend)
         lines.append(f"| {r['variant']}-s{r['seed']} | {r.get('samples', 0):,} | "
                      f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {tail_cell(r, primary)} | "
                      f"{cell(r, FALLS)} | {tail_cell(r, FALLS)} | {cell(r, k)} | "
                      + (f"{trend * 1000:+.1f} |" if trend is not None else "– |"))
-    if trends:
+    if trends := noise.arm_trends(results, primary):
+        arms = ", ".join(f"{v} {1000 * statistics.median(t):+.1f} ({len(t)})"
+                         for v, t in trends.items())
         lines += ["", "Trend: the least-squares slope of the primary metric over a run's kept "
-                  "final checkpoints; median per arm in mm per 1M samples (seeds): "
-                  + ", ".join(f"{v} {statistics.median(t):+.1f} ({len(t)})"
-                              for v, t in trends.items())
-                  + ". A negative trend means the run's pose error was still falling at its "
-                  "budget: the arms are compared at that budget, not where they would settle."]
+                  f"final checkpoints; median per arm in mm per 1M samples (seeds): {arms}. A "
+                  "negative trend means the run's pose error was still falling at its budget: "
+                  "the arms are compared at that budget, not where they would settle."]
     return [*lines, ""]
-
-
-def _beside(results: list[dict], borrowed: list[dict], primary: str) -> str:
-    """How the borrowed runs of an arm (same setting, not among its seeds) score beside the
-    arm's own seeds: one sentence, '' without such runs."""
-    out = []
-    for r in borrowed:
-        mine = [v for v in (noise.run_value(e, primary) for e in results
-                            if e["variant"] == r["variant"]) if v is not None]
-        if not mine or primary not in r:
-            continue
-        tail = noise.run_value(r, primary)
-        where = ("below" if r[primary] < min(mine) else "above" if r[primary] > max(mine)
-                 else "inside the range of")
-        out.append(f"{r['variant']}-s{r['seed']} of {Path(r['run']).parent.parent} (the same "
-                   f"setting, another seed) scores {r[primary]:.3f} m with its final policy"
-                   + (f" ({tail:.3f} m, the mean of its {len(r['tail'])} final checkpoints)"
-                      if "tail" in r else "")
-                   + f": {where} {r['variant']}'s {len(mine)} seeds here ({min(mine):.3f}-"
-                   f"{max(mine):.3f} m)" + (", so they understate its spread"
-                                            if where != "inside the range of" else "") + ".")
-    return " ".join(out)
 
 
 def _achieved(summary: dict[str, dict], primary: str, arms: int) -> tuple[dict, str]:
@@ -283,7 +257,7 @@ def _noise(results: list[dict], borrowed: list[dict], primary: str, seeds: int,
                   "and evaluation parts together, so the training-seed part is clamped at 0: "
                   "the seeds here understate the spread one run's final checkpoint has, and the "
                   "resolvable differences below are optimistic.", ""]
-    beside = _beside(results, borrowed, primary)
+    beside = noise.beside(results, borrowed, primary)
     lines += [beside, ""] if beside else []
     power = ""
     if math.isfinite(design):
