@@ -30,16 +30,20 @@ def walking_key(key: str) -> str:
     return key.removeprefix("walking/")
 
 
+def _kept(entry: dict, key: str) -> list[dict]:
+    """A run's kept final checkpoints that hold `key`."""
+    return [c for c in entry.get("tail", []) if walking_key(key) in c]
+
+
 def tail_values(entry: dict, key: str) -> list[float]:
     """The values of `key` over a run's kept final checkpoints (those that hold it)."""
-    return [c[walking_key(key)] for c in entry.get("tail", []) if walking_key(key) in c]
+    return [c[walking_key(key)] for c in _kept(entry, key)]
 
 
 def tail_trend(entry: dict, key: str) -> float | None:
     """Least-squares slope of `key` over a run's kept final checkpoints, per million samples:
     negative where the run was still improving at its budget; None with under 2 checkpoints."""
-    points = [(c["samples"] / 1e6, c[walking_key(key)]) for c in entry.get("tail", [])
-              if walking_key(key) in c]
+    points = [(c["samples"] / 1e6, c[walking_key(key)]) for c in _kept(entry, key)]
     if len(points) < 2:
         return None
     samples, values = np.array(points).T
