@@ -290,6 +290,9 @@ def test_report_flags_arms_that_fall_and_clips_rate_intervals(tmp_path: Path) ->
     assert rows_md.endswith("| walk played back | – | 0.000 | 0.031 | – | – | – |")
     assert paragraph.startswith("**Interim: 1 run(s) still to run.**") and paragraph in text
     assert "resolves differences of" in paragraph
+    # amp-s0's trend is positive, the only AMP-arm trend: none negative
+    assert "was negative in 0 of 1 AMP-arm runs" in paragraph
+    assert "compared at 1M samples, not where they would settle." in paragraph
     assert (tmp_path / "learning_curves.png").stat().st_size > 0
     assert (tmp_path / "fall_rate.png").stat().st_size > 0
 

@@ -203,6 +203,19 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     return [*lines, ""]
 
 
+def _falling(results: list[dict], primary: str, budget: str) -> str:
+    """The answer's caveat: in how many AMP-arm runs the primary metric still had a negative
+    trend over the kept final checkpoints (`noise.tail_trend`); '' when none has a trend."""
+    trends = [t for v, ts in noise.arm_trends(results, primary).items()
+              if v not in noise.BASELINES for t in ts]
+    if not trends:
+        return ""
+    return (f"The primary metric's trend over a run's kept final checkpoints was negative in "
+            f"{sum(t < 0 for t in trends)} of {len(trends)} AMP-arm runs (per arm: the per-run "
+            f"table's Trend): the arms are compared at {budget} samples, not where they would "
+            "settle.")
+
+
 def _achieved(summary: dict[str, dict], primary: str, arms: int) -> tuple[dict, str]:
     """What this comparison's own run scores resolve (`noise.achieved`), and its sentence."""
     scores = {v: dict(zip(e[primary]["seeds"], e[primary]["values"], strict=True))
@@ -361,7 +374,8 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
     lines += _per_seed(results, primary, labels[primary])
     lines += noise_lines
     paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),
-                       playback, power)
+                       playback, " ".join(x for x in (_falling(results, primary, args.budget),
+                                                      power) if x))
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
     alpha = {v: c for v, c in arm_curves(results, "weighting/alpha").items() if "adaptive" in v}
     written = [out / "results.json", out / "report.md", out / "summary.md"]
