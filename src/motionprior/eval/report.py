@@ -171,7 +171,8 @@ def _reach(values: list[int | None]) -> str:
             else f"–; 0/{len(values)}")
 
 
-def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
+def _per_seed(results: list[dict], primary: str, label: str,
+              trends: dict[str, list[float]]) -> list[str]:
     """Every run's own numbers: its final policy under the walking command on two evaluation
     seeds, the mean over its kept final checkpoints, and under the task's own commands."""
     def cell(d: dict | None, key: str) -> str:
@@ -193,7 +194,7 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
                      f"{cell(r, primary)} | {cell(r.get('seed2'), k)} | {tail_cell(r, primary)} | "
                      f"{cell(r, FALLS)} | {tail_cell(r, FALLS)} | {cell(r, k)} | "
                      + (f"{trend * 1000:+.1f} |" if trend is not None else "– |"))
-    if trends := noise.arm_trends(results, primary):
+    if trends:
         arms = ", ".join(f"{v} {1000 * statistics.median(t):+.1f} ({len(t)})"
                          for v, t in trends.items())
         lines += ["", "Trend: the least-squares slope of the primary metric over a run's kept "
@@ -203,11 +204,10 @@ def _per_seed(results: list[dict], primary: str, label: str) -> list[str]:
     return [*lines, ""]
 
 
-def _falling(results: list[dict], primary: str, budget: str) -> str:
+def _falling(arm_trends: dict[str, list[float]], budget: str) -> str:
     """The answer's caveat: in how many AMP-arm runs the primary metric still had a negative
-    trend over the kept final checkpoints (`noise.tail_trend`); '' when none has a trend."""
-    trends = [t for v, ts in noise.arm_trends(results, primary).items()
-              if v not in noise.BASELINES for t in ts]
+    trend over the kept final checkpoints (`noise.arm_trends`); '' when none has a trend."""
+    trends = [t for v, ts in arm_trends.items() if v not in noise.BASELINES for t in ts]
     if not trends:
         return ""
     return (f"The primary metric's trend over a run's kept final checkpoints was negative in "
@@ -371,10 +371,11 @@ def write_report(args, results: list[dict], remaining: tuple[str, ...] = (),
               "heading-frame DTW against the training clip) without falls, and without falls "
               "at or below the DTW threshold; median over the seeds that reached it.", ""]
     lines += against_table(summary, primary)
-    lines += _per_seed(results, primary, labels[primary])
+    trends = noise.arm_trends(results, primary)  # the per-run table's and the answer's
+    lines += _per_seed(results, primary, labels[primary], trends)
     lines += noise_lines
     paragraph = answer(summary, primary, labels[primary], args.budget, len(remaining),
-                       playback, " ".join(x for x in (_falling(results, primary, args.budget),
+                       playback, " ".join(x for x in (_falling(trends, args.budget),
                                                       power) if x))
     lines += ["## Answer", "", paragraph, ""] if paragraph else []
     alpha = {v: c for v, c in arm_curves(results, "weighting/alpha").items() if "adaptive" in v}
