@@ -1,0 +1,107 @@
+motion: runs/cmu_walks.npz
+ground: none
+reward: amp
+variant: amp
+global_window: 10
+beta: 0.5
+num_steps: 16
+max_samples: 5000000
+max_minutes: 0.0
+eval_every: 25
+eval_episodes: 8
+eval_seconds: 10.0
+eval_seed: 100
+stop_at_dtw: 0.0
+checkpoint_every: 25
+final_checkpoints: 5
+final_span: 0.1
+seed: 9
+device: cpu
+torch_threads: 0
+policy_ema: 0.98
+anneal_span: 0.0
+anneal_to: 0.1
+anneal_disc: false
+style_termination: 0.0
+style_termination_steps: 10
+env:
+  num_envs: 256
+  policy_hz: 30.0
+  physics_hz: 120.0
+  nthread: 0
+  backend: cpu
+  episode_s: 10.0
+  rsi_prob: 1.0
+  termination_height: 0.3
+  early_termination: true
+  action_scale: 1.0
+  history: 2
+  tracking: false
+  track_frames: 2
+  track_termination_m: 1.0
+  start_at_zero: false
+  max_qvel: 1000.0
+  solver:
+    iterations: 20
+    ls_iterations: 10
+    tolerance: 1.0e-08
+    cone: pyramidal
+    solver: newton
+  task:
+    name: heading
+    speed_min: 0.8
+    speed_max: 1.3
+    resample_prob: 0.0
+    max_turn: 3.14159
+ppo:
+  gamma: 0.99
+  lam: 0.95
+  clip: 0.2
+  value_clip: 0.2
+  value_loss_coef: 1.0
+  entropy_coef: 0.0
+  bound_loss_coef: 10.0
+  action_bound: 1.0
+  learning_rate: 0.0003
+  schedule: adaptive
+  desired_kl: 0.05
+  max_grad_norm: 1.0
+  num_epochs: 4
+  num_minibatches: 4
+  normalize_advantages: true
+  actor_hidden:
+  - 256
+  - 128
+  critic_hidden:
+  - 256
+  - 128
+  activation: elu
+  init_std: 0.1
+  learn_std: true
+  obs_clip: 5.0
+disc:
+  hidden:
+  - 256
+  - 128
+  activation: relu
+  loss: bce
+  grad_penalty: 5.0
+  logit_reg: 0.01
+  weight_decay: 0.0001
+  lr: 0.0001
+  reward_scale: 2.0
+  normalize_inputs: true
+  replay_size: 100000
+  batch_size: 512
+  steps_per_iter: 2
+weighting:
+  rule: fixed
+  w_task: 0.5
+  w_style: 0.5
+  eta: 0.05
+  alpha_min: 0.1
+  alpha_max: 0.9
+  ema: 0.9
+  baseline_ema: 0.99
+  alpha0: 0.5
+schema: 2
